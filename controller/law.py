@@ -1,0 +1,245 @@
+# The paper's grasp law as one pure function: step(state, observation, params) -> (state, command).
+"""Force-feedback grasp-size control with a GRASP/RELEASE state machine (DESIGN.md part C).
+
+Pure and deterministic: no I/O, no clock, no globals. Forces are compression-positive.
+
+Per step, over the active fingers of the grasp type:
+
+1. ``fn`` = mean normal force; ``ft`` = magnitude of the mean tangential vector (pad frames).
+2. Low-pass: ``x_hat <- a*x + (1-a)*x_hat`` with ``a_n`` for ``fn`` and ``a_t`` for ``ft``.
+3. Band: ``f_min = G*ft_hat + f_offset``, ``f_max = f_min + w``.
+4. GRASP: ``g -= K*(f_min - fn_hat)`` below the band, ``g += K*(fn_hat - f_max)`` above
+   it, unchanged inside it.
+5. RELEASE: ``g += K_release*max(fn_hat, 0)`` (never closes).
+6. ``g`` is clamped to the size limits; it starts at the maximum.
+7. Support: the tangential forces, rotated to the world frame and summed, point more
+   than ``support_angle`` away from gravity with at least ``support_min`` newtons for
+   ``support_debounce`` consecutive frames: GRASP becomes RELEASE.
+
+Modes and transitions (requests come from the operator):
+
+- OPEN: the hand is open at the largest grasp size. GRASP request -> GRASP.
+- GRASP: the force loop holds the object. Support detected -> RELEASE;
+  RELEASE request -> RELEASE; OPEN request -> OPEN.
+- RELEASE: the grasp opens in proportion to the squeeze. It is latched (gravity seen
+  again while letting go does not close the hand). Grasp size reaching its maximum
+  -> OPEN; GRASP request -> GRASP (from the present size); OPEN request -> OPEN.
+
+Input policy: an active finger's reading that is NaN (missing) or infinite, a
+non-finite hand orientation or pad rotation, or a frame whose ``dt_s`` is not a
+finite, non-negative number within ``stale_after_s`` is not used. The step then
+returns the state unchanged (grasp size held: never loosened, never tightened;
+filters, counters and mode untouched, the request not consumed) and the command's
+``hold`` says why. Deciding when to stop is the caller's job (see GraspLoop).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from enum import Enum, StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller.params import ControllerParams
+
+FloatArray = NDArray[np.float64]
+
+
+class Mode(StrEnum):
+    """The state machine's modes."""
+
+    OPEN = "open"
+    GRASP = "grasp"
+    RELEASE = "release"
+
+
+class Request(StrEnum):
+    """What the operator asks for on this step."""
+
+    NONE = "none"
+    GRASP = "grasp"
+    RELEASE = "release"
+    OPEN = "open"
+
+
+class GraspType(StrEnum):
+    """Grasp types of the posture decoder (the values are the decoder's names)."""
+
+    TRIPOD = "tripod"
+    PINCH = "pinch"
+    LATERAL_TRIPOD = "lateral_tripod"
+
+
+#: Finger indices (thumb 0, index 1, middle 2, ring 3, little 4) each grasp type uses.
+ACTIVE_FINGERS: dict[GraspType, tuple[int, ...]] = {
+    GraspType.TRIPOD: (0, 1, 2),
+    GraspType.PINCH: (0, 1),
+    GraspType.LATERAL_TRIPOD: (0, 1, 2),
+}
+
+
+class Hold(Enum):
+    """Why a step held the grasp instead of running the law."""
+
+    MISSING = "missing"  # an active finger's reading is NaN
+    NON_FINITE = "non_finite"  # an active finger's reading is infinite
+    BAD_POSE = "bad_pose"  # hand orientation or an active pad rotation is not finite
+    STALE = "stale"  # dt_s is not finite, negative or above the staleness limit
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What one sensor frame tells the law.
+
+    ``normal_n`` (5,) compression-positive newtons and ``tangential_n`` (5, 3) newtons in
+    each pad frame (the load the object puts on the pad), from :func:`fts3.decompose`;
+    ``pad_rotations`` (5, 3, 3) hand-base-from-pad, from
+    :func:`synergy.kinematics.fingertip_frames`; ``hand_orientation`` (3, 3)
+    world-from-hand-base, from the arm; ``dt_s`` seconds since the previous frame.
+    """
+
+    normal_n: FloatArray
+    tangential_n: FloatArray
+    pad_rotations: FloatArray
+    hand_orientation: FloatArray
+    dt_s: float
+    request: Request = Request.NONE
+    grasp_type: GraspType | None = None  # with a GRASP request; None keeps the present type
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """Everything the law remembers between steps."""
+
+    mode: Mode
+    grasp_type: GraspType
+    grasp_size_m: float
+    normal_hat_n: float = 0.0
+    tangential_hat_n: float = 0.0
+    support_count: int = 0
+
+    @classmethod
+    def initial(
+        cls, params: ControllerParams, grasp_type: GraspType = GraspType.TRIPOD
+    ) -> ControllerState:
+        """OPEN at the largest grasp size, filters at zero."""
+        return cls(Mode.OPEN, grasp_type, params.size_range_m[1])
+
+
+@dataclass(frozen=True)
+class Command:
+    """The grasp to send, and the signals a plot or log needs (forces in N, angles in rad)."""
+
+    grasp_size_m: float
+    grasp_type: GraspType
+    mode: Mode
+    hold: Hold | None
+    normal_hat_n: float
+    tangential_hat_n: float
+    f_min_n: float
+    f_max_n: float
+    net_tangential_world_n: tuple[float, float, float]
+    angle_to_gravity_rad: float  # NaN when the net tangential force is zero
+    support_count: int
+
+
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+def _hold_reason(obs: Observation, params: ControllerParams, grasp_type: GraspType) -> Hold | None:
+    """The input policy: the first reason this observation cannot be used, if any."""
+    if not (math.isfinite(obs.dt_s) and 0.0 <= obs.dt_s <= params.stale_after_s):
+        return Hold.STALE
+    active = list(ACTIVE_FINGERS[grasp_type])
+    readings = np.concatenate((obs.normal_n[active], obs.tangential_n[active].ravel()))
+    if np.isnan(readings).any():
+        return Hold.MISSING
+    if not np.isfinite(readings).all():
+        return Hold.NON_FINITE
+    pose = np.concatenate((obs.hand_orientation.ravel(), obs.pad_rotations[active].ravel()))
+    if not np.isfinite(pose).all():
+        return Hold.BAD_POSE
+    return None
+
+
+def _held(state: ControllerState, params: ControllerParams, reason: Hold) -> Command:
+    f_min = params.gain * state.tangential_hat_n + params.force_offset_n
+    return Command(state.grasp_size_m, state.grasp_type, state.mode, reason, state.normal_hat_n,
+                   state.tangential_hat_n, f_min, f_min + params.band_n, _NAN3, math.nan,
+                   state.support_count)
+
+
+def _after_request(state: ControllerState, obs: Observation, params: ControllerParams,
+                   grasp_type: GraspType) -> ControllerState:
+    """Apply the operator's request (mode changes only; OPEN also opens the grasp)."""
+    if obs.request is Request.OPEN:
+        return replace(state, mode=Mode.OPEN, grasp_size_m=params.size_range_m[1],
+                       support_count=0)
+    if obs.request is Request.GRASP:
+        return replace(state, mode=Mode.GRASP, support_count=0, grasp_type=grasp_type)
+    if obs.request is Request.RELEASE and state.mode is Mode.GRASP:
+        return replace(state, mode=Mode.RELEASE, support_count=0)
+    return state
+
+
+def _net_tangential_world(obs: Observation, active: list[int]) -> FloatArray:
+    """Sum of the active fingers' tangential forces, rotated pad -> hand base -> world."""
+    in_base = np.einsum("fij,fj->i", obs.pad_rotations[active], obs.tangential_n[active])
+    return np.asarray(obs.hand_orientation @ in_base, dtype=np.float64)
+
+
+def _angle(a: FloatArray, b: FloatArray) -> float:
+    """Angle between two vectors, rad; NaN if either is zero."""
+    if not (a.any() and b.any()):
+        return math.nan
+    return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b))
+
+
+def step(state: ControllerState, obs: Observation,
+         params: ControllerParams) -> tuple[ControllerState, Command]:
+    """Advance the controller by one sensor frame; see the module docstring for the law."""
+    grasp_type = state.grasp_type
+    if obs.request is Request.GRASP and obs.grasp_type is not None:
+        grasp_type = obs.grasp_type
+    reason = _hold_reason(obs, params, grasp_type)
+    if reason is not None:
+        return state, _held(state, params, reason)
+
+    state = _after_request(state, obs, params, grasp_type)
+    active = list(ACTIVE_FINGERS[state.grasp_type])
+    fn = float(np.mean(obs.normal_n[active]))
+    ft = float(np.linalg.norm(np.mean(obs.tangential_n[active], axis=0)))
+    fn_hat = params.alpha_normal * fn + (1.0 - params.alpha_normal) * state.normal_hat_n
+    ft_hat = params.alpha_tangential * ft + (1.0 - params.alpha_tangential) * state.tangential_hat_n
+    f_min = params.gain * ft_hat + params.force_offset_n
+    f_max = f_min + params.band_n
+
+    net = _net_tangential_world(obs, active)
+    angle = _angle(net, np.asarray(params.gravity_world, dtype=np.float64))
+    magnitude = float(np.linalg.norm(net))
+    pushed = magnitude >= params.support_min_n and angle > params.support_angle_rad
+    mode, count = state.mode, state.support_count
+    if mode is Mode.GRASP:
+        count = count + 1 if pushed else 0
+        if count >= params.support_debounce:
+            mode, count = Mode.RELEASE, 0
+
+    size = state.grasp_size_m
+    if mode is Mode.GRASP:
+        if fn_hat < f_min:
+            size -= params.k_grasp_m_per_n * (f_min - fn_hat)
+        elif fn_hat > f_max:
+            size += params.k_grasp_m_per_n * (fn_hat - f_max)
+    elif mode is Mode.RELEASE:
+        size += params.k_release_m_per_n * max(fn_hat, 0.0)
+    low, high = params.size_range_m
+    size = min(max(size, low), high)
+    if mode is Mode.RELEASE and size >= high:
+        mode = Mode.OPEN
+
+    new = ControllerState(mode, state.grasp_type, size, fn_hat, ft_hat, count)
+    net_t = (float(net[0]), float(net[1]), float(net[2]))
+    return new, Command(size, state.grasp_type, mode, None, fn_hat, ft_hat, f_min, f_max,
+                        net_t, angle, count)

@@ -1,0 +1,102 @@
+# The controller's settings as one validated pydantic model, loadable from and savable to JSON.
+"""Every number the grasp law uses, with its unit, its default and its valid range.
+
+Defaults are the paper's values where it gives them (G = 2.0, f_offset = 50 mN,
+a_t = 0.7, a_n = 0.5). The paper's K = 100 has no unit; here K is metres of grasp
+size per newton of force error *per control step* (one sensor frame). The default
+0.002 m/N is provisional: issue 6 tunes it in simulation. The loop closes through
+the object, so ``k_grasp_m_per_n`` times the contact stiffness (newtons of normal
+force per metre of grasp size) must stay below about 1, or the grasp oscillates.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+#: Grasp-size range used when neither the file nor the decoder gives one, metres.
+DEFAULT_SIZE_LIMITS_M = (0.02, 0.13)
+
+
+class ParamsError(ValueError):
+    """A parameter file or value was refused; the message names every bad field."""
+
+
+class ControllerParams(BaseModel):
+    """Settings of the force-feedback grasp law (SI units; immutable)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    gain: float = Field(
+        default=2.0, ge=0.0,
+        description="G: desired normal force per newton of tangential force, dimensionless")
+    force_offset_n: float = Field(
+        default=0.05, ge=0.0, description="f_offset: least normal force per finger, N")
+    band_n: float = Field(
+        default=0.5, ge=0.0, description="w: width of the deadband above f_min, N")
+    k_grasp_m_per_n: float = Field(
+        default=0.002, gt=0.0,
+        description="K: grasp-size change per newton of force error per control step, m/N")
+    k_release_m_per_n: float = Field(
+        default=0.001, gt=0.0,
+        description="K_release: opening per newton of normal force per control step, m/N")
+    alpha_tangential: float = Field(
+        default=0.7, gt=0.0, le=1.0,
+        description="a_t: low-pass weight of a new tangential reading, dimensionless")
+    alpha_normal: float = Field(
+        default=0.5, gt=0.0, le=1.0,
+        description="a_n: low-pass weight of a new normal reading, dimensionless")
+    size_limits_m: tuple[float, float] | None = Field(
+        default=None, description="(min, max) grasp size, m; None = the decoder's range")
+    support_angle_rad: float = Field(
+        default=math.pi / 2, gt=0.0, lt=math.pi,
+        description="net tangential force further than this from gravity is a support, rad")
+    support_min_n: float = Field(
+        default=0.2, ge=0.0, description="least net tangential force of a support push, N")
+    support_debounce: int = Field(
+        default=5, ge=1, description="consecutive support frames before RELEASE, count")
+    stale_after_s: float = Field(
+        default=0.1, gt=0.0,
+        description="a frame later than this after the previous one is stale, s")
+    gravity_world: tuple[float, float, float] = Field(
+        default=(0.0, 0.0, -1.0), description="direction of gravity, world frame, any length")
+
+    @model_validator(mode="after")
+    def _check_relations(self) -> ControllerParams:
+        if self.size_limits_m is not None:
+            low, high = self.size_limits_m
+            if not 0.0 < low < high:
+                raise ValueError(f"size_limits_m must satisfy 0 < min < max, got {low}, {high}")
+        if math.hypot(*self.gravity_world) == 0.0:
+            raise ValueError("gravity_world must not be the zero vector")
+        return self
+
+    @property
+    def size_range_m(self) -> tuple[float, float]:
+        """The grasp-size limits the law clamps to, metres."""
+        return self.size_limits_m if self.size_limits_m is not None else DEFAULT_SIZE_LIMITS_M
+
+    def with_size_range(self, size_range_m: tuple[float, float]) -> ControllerParams:
+        """These params, taking ``size_range_m`` (the decoder's) unless limits were set."""
+        if self.size_limits_m is not None:
+            return self
+        return self.model_validate({**self.model_dump(), "size_limits_m": size_range_m})
+
+    @classmethod
+    def from_json(cls, text: str) -> ControllerParams:
+        """Parse JSON text; unknown keys and invalid values raise :class:`ParamsError`."""
+        try:
+            return cls.model_validate_json(text)
+        except ValidationError as err:
+            raise ParamsError(f"invalid controller parameters:\n{err}") from None
+
+    @classmethod
+    def load(cls, path: str | Path) -> ControllerParams:
+        """Read a JSON parameter file (keys are the field names; missing keys take defaults)."""
+        return cls.from_json(Path(path).read_text())
+
+    def save(self, path: str | Path) -> None:
+        """Write every field to a JSON file that :meth:`load` reads back unchanged."""
+        Path(path).write_text(self.model_dump_json(indent=2) + "\n")

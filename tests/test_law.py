@@ -1,0 +1,324 @@
+# Properties of the pure grasp law: band, deadband, release, limits, support, input policy.
+"""Hypothesis properties of :func:`controller.step`, against DESIGN.md part C."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from controller import (
+    ACTIVE_FINGERS,
+    ControllerParams,
+    ControllerState,
+    GraspType,
+    Hold,
+    Mode,
+    Observation,
+    Request,
+    step,
+)
+
+PARAMS = ControllerParams()
+LOW, HIGH = PARAMS.size_range_m
+GRAVITY = np.array([0.0, 0.0, -1.0])
+
+forces = st.floats(-1.0, 25.0)
+sizes = st.floats(LOW, HIGH)
+grasp_types = st.sampled_from(list(GraspType))
+
+
+@st.composite
+def rotations(draw: st.DrawFn) -> np.ndarray:
+    """A uniformly spread rotation matrix from a drawn unit quaternion."""
+    q = np.array(draw(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4)))
+    assume(np.linalg.norm(q) > 0.1)
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+@st.composite
+def observations(draw: st.DrawFn, request: Request = Request.NONE) -> Observation:
+    """Finite readings on every finger, tangential in the pad plane (x = 0), random poses."""
+    normal = np.array(draw(st.lists(forces, min_size=5, max_size=5)))
+    shear = np.array(draw(st.lists(st.floats(-5.0, 5.0), min_size=10, max_size=10)))
+    tangential = np.column_stack((np.zeros(5), shear.reshape(5, 2)))
+    pads = np.stack([draw(rotations()) for _ in range(5)])
+    return Observation(normal, tangential, pads, draw(rotations()), 0.02, request)
+
+
+@st.composite
+def states(draw: st.DrawFn, mode: Mode | None = None) -> ControllerState:
+    return ControllerState(
+        mode if mode is not None else draw(st.sampled_from(list(Mode))),
+        draw(grasp_types), draw(sizes), draw(forces), draw(st.floats(0.0, 10.0)),
+        draw(st.integers(0, PARAMS.support_debounce - 2)),
+    )
+
+
+def _filtered(state: ControllerState, obs: Observation) -> tuple[float, float, float, float]:
+    """fn_hat, ft_hat, f_min, f_max as DESIGN.md C2-C3 define them."""
+    active = list(ACTIVE_FINGERS[state.grasp_type])
+    fn = float(np.mean(obs.normal_n[active]))
+    ft = float(np.linalg.norm(np.mean(obs.tangential_n[active], axis=0)))
+    fn_hat = PARAMS.alpha_normal * fn + (1 - PARAMS.alpha_normal) * state.normal_hat_n
+    ft_hat = PARAMS.alpha_tangential * ft + (1 - PARAMS.alpha_tangential) * state.tangential_hat_n
+    f_min = PARAMS.gain * ft_hat + PARAMS.force_offset_n
+    return fn_hat, ft_hat, f_min, f_min + PARAMS.band_n
+
+
+def _clamp(size: float) -> float:
+    return min(max(size, LOW), HIGH)
+
+
+@given(states(Mode.GRASP), observations())
+def test_grasp_moves_the_size_by_the_stated_amount(
+    state: ControllerState, obs: Observation
+) -> None:
+    new, cmd = step(state, obs, PARAMS)
+    fn_hat, ft_hat, f_min, f_max = _filtered(state, obs)
+    assert (cmd.normal_hat_n, cmd.tangential_hat_n) == pytest.approx((fn_hat, ft_hat), abs=1e-12)
+    assert cmd.mode is Mode.GRASP and cmd.hold is None
+    if fn_hat < f_min:
+        expected = _clamp(state.grasp_size_m - PARAMS.k_grasp_m_per_n * (f_min - fn_hat))
+        assert cmd.grasp_size_m <= state.grasp_size_m
+    elif fn_hat > f_max:
+        expected = _clamp(state.grasp_size_m + PARAMS.k_grasp_m_per_n * (fn_hat - f_max))
+        assert cmd.grasp_size_m >= state.grasp_size_m
+    else:
+        expected = state.grasp_size_m
+    assert cmd.grasp_size_m == pytest.approx(expected, abs=1e-12)
+    assert new.grasp_size_m == cmd.grasp_size_m
+
+
+@given(states(Mode.GRASP), observations(), st.floats(0.05, 0.95))
+def test_inside_the_band_the_size_does_not_change(
+    state: ControllerState, obs: Observation, where: float
+) -> None:
+    _, _, f_min, f_max = _filtered(state, obs)
+    target = f_min + where * (f_max - f_min)
+    fn = (target - (1 - PARAMS.alpha_normal) * state.normal_hat_n) / PARAMS.alpha_normal
+    normal = np.full(5, fn)
+    _, cmd = step(state, Observation(normal, obs.tangential_n, obs.pad_rotations,
+                                     obs.hand_orientation, obs.dt_s), PARAMS)
+    assert cmd.f_min_n <= cmd.normal_hat_n <= cmd.f_max_n
+    assert cmd.grasp_size_m == state.grasp_size_m
+
+
+@settings(max_examples=50)
+@given(states(), st.lists(st.tuples(observations(), st.sampled_from(list(Request))),
+                          max_size=25))
+def test_the_size_never_leaves_its_limits(
+    state: ControllerState, run: list[tuple[Observation, Request]]
+) -> None:
+    for obs, request in run:
+        state, cmd = step(state, Observation(obs.normal_n, obs.tangential_n, obs.pad_rotations,
+                                             obs.hand_orientation, obs.dt_s, request), PARAMS)
+        assert LOW <= cmd.grasp_size_m <= HIGH
+        assert cmd.grasp_size_m == state.grasp_size_m
+
+
+@settings(max_examples=50)
+@given(states(Mode.RELEASE), st.lists(observations(), min_size=1, max_size=20))
+def test_release_never_decreases_the_size(
+    state: ControllerState, run: list[Observation]
+) -> None:
+    for obs in run:
+        before = state
+        state, cmd = step(before, obs, PARAMS)
+        assert cmd.mode in (Mode.RELEASE, Mode.OPEN)
+        assert cmd.grasp_size_m >= before.grasp_size_m
+        fn_hat = _filtered(before, obs)[0]
+        assert cmd.normal_hat_n == pytest.approx(fn_hat, abs=1e-12)
+        opening = PARAMS.k_release_m_per_n * max(fn_hat, 0.0)
+        assert cmd.grasp_size_m == pytest.approx(_clamp(before.grasp_size_m + opening), abs=1e-12)
+        if cmd.mode is Mode.OPEN:
+            assert cmd.grasp_size_m == HIGH
+            break
+
+
+@st.composite
+def loads(draw: st.DrawFn, upward: bool) -> Observation:
+    """Per-finger world loads all pointing down (gravity) or all up (a support), posed."""
+    hand = draw(rotations())
+    pads = np.stack([draw(rotations()) for _ in range(5)])
+    vertical = np.array(draw(st.lists(st.floats(0.5, 5.0), min_size=5, max_size=5)))
+    slope = np.array(draw(st.lists(st.floats(-0.7, 0.7), min_size=10, max_size=10)))
+    world = np.column_stack((slope.reshape(5, 2) * vertical[:, None], vertical))
+    world[:, 2] *= 1.0 if upward else -1.0
+    pad_loads = np.einsum("fji,fj->fi", pads, world @ hand)  # world -> hand base -> pad
+    normal = np.array(draw(st.lists(st.floats(0.0, 20.0), min_size=5, max_size=5)))
+    return Observation(normal, pad_loads, pads, hand, 0.02)
+
+
+@settings(max_examples=50)
+@given(states(Mode.GRASP), st.lists(loads(upward=False), min_size=1, max_size=20))
+def test_a_load_along_gravity_never_releases(
+    state: ControllerState, run: list[Observation]
+) -> None:
+    for obs in run:
+        state, cmd = step(state, obs, PARAMS)
+        assert cmd.mode is Mode.GRASP
+        assert cmd.angle_to_gravity_rad < math.pi / 2
+        assert cmd.support_count == 0
+
+
+@settings(max_examples=50)
+@given(states(Mode.GRASP), st.data())
+def test_a_sustained_upward_push_releases_within_the_debounce_count(
+    state: ControllerState, data: st.DataObject
+) -> None:
+    state = ControllerState(Mode.GRASP, state.grasp_type, LOW, state.normal_hat_n,
+                            state.tangential_hat_n, 0)
+    modes = []
+    for _ in range(PARAMS.support_debounce):
+        obs = data.draw(loads(upward=True))
+        state, cmd = step(state, obs, PARAMS)
+        modes.append(cmd.mode)
+        net = np.array(cmd.net_tangential_world_n)
+        assert np.linalg.norm(net) >= PARAMS.support_min_n
+        assert cmd.angle_to_gravity_rad > math.pi / 2
+    assert modes == [Mode.GRASP] * (PARAMS.support_debounce - 1) + [Mode.RELEASE]
+
+
+@given(states(Mode.GRASP), st.lists(loads(upward=True), min_size=1, max_size=6),
+       loads(upward=False))
+def test_one_gravity_frame_resets_the_debounce(
+    state: ControllerState, pushes: list[Observation], pull: Observation
+) -> None:
+    state = ControllerState(Mode.GRASP, state.grasp_type, LOW)
+    for obs in pushes[: PARAMS.support_debounce - 1]:
+        state, _ = step(state, obs, PARAMS)
+    state, cmd = step(state, pull, PARAMS)
+    assert cmd.support_count == 0 and cmd.mode is Mode.GRASP
+
+
+def test_a_weak_upward_push_below_the_minimum_never_releases() -> None:
+    pads = np.stack([np.eye(3)] * 5)
+    tangential = np.zeros((5, 3))
+    tangential[:3, 2] = PARAMS.support_min_n / 4  # net 0.75 of the minimum, straight up
+    obs = Observation(np.full(5, 1.0), tangential, pads, np.eye(3), 0.02)
+    state = ControllerState(Mode.GRASP, GraspType.TRIPOD, 0.05)
+    for _ in range(3 * PARAMS.support_debounce):
+        state, cmd = step(state, obs, PARAMS)
+        assert cmd.mode is Mode.GRASP
+    assert cmd.angle_to_gravity_rad == pytest.approx(math.pi)
+
+
+@given(states(), observations(), st.sampled_from(list(Request)))
+def test_identical_inputs_give_identical_outputs(
+    state: ControllerState, posed: Observation, request: Request
+) -> None:
+    obs = Observation(posed.normal_n, posed.tangential_n, posed.pad_rotations,
+                      posed.hand_orientation, posed.dt_s, request)
+    copies = [a.copy() for a in (obs.normal_n, obs.tangential_n, obs.pad_rotations,
+                                 obs.hand_orientation)]
+    first = step(state, obs, PARAMS)
+    second = step(state, obs, PARAMS)
+    assert repr(first) == repr(second)
+    for before, after in zip(copies, (obs.normal_n, obs.tangential_n, obs.pad_rotations,
+                                      obs.hand_orientation), strict=True):
+        assert np.array_equal(before, after)  # the inputs are not mutated
+
+
+BAD_VALUES = st.sampled_from([(math.nan, Hold.MISSING), (math.inf, Hold.NON_FINITE),
+                              (-math.inf, Hold.NON_FINITE)])
+
+
+@given(states(), observations(), BAD_VALUES, st.integers(0, 2), st.booleans(),
+       st.sampled_from(list(Request)))
+def test_a_bad_reading_holds_everything(
+    state: ControllerState, obs: Observation, bad: tuple[float, Hold], slot: int,
+    in_normal: bool, request: Request,
+) -> None:
+    finger = ACTIVE_FINGERS[state.grasp_type][slot % len(ACTIVE_FINGERS[state.grasp_type])]
+    normal, tangential = obs.normal_n.copy(), obs.tangential_n.copy()
+    if in_normal:
+        normal[finger] = bad[0]
+    else:
+        tangential[finger, 1] = bad[0]
+    new, cmd = step(state, Observation(normal, tangential, obs.pad_rotations,
+                                       obs.hand_orientation, obs.dt_s, request), PARAMS)
+    assert new is state
+    assert cmd.hold is bad[1]
+    assert (cmd.grasp_size_m, cmd.mode) == (state.grasp_size_m, state.mode)
+
+
+@given(states(), observations(),
+       st.one_of(st.floats(PARAMS.stale_after_s, 1e6, exclude_min=True),
+                 st.floats(max_value=-1e-9), st.just(math.nan), st.just(math.inf)))
+def test_a_stale_frame_holds_everything(
+    state: ControllerState, obs: Observation, dt_s: float
+) -> None:
+    new, cmd = step(state, Observation(obs.normal_n, obs.tangential_n, obs.pad_rotations,
+                                       obs.hand_orientation, dt_s), PARAMS)
+    assert new is state and cmd.hold is Hold.STALE
+    assert cmd.grasp_size_m == state.grasp_size_m
+
+
+@given(states(), observations())
+def test_a_bad_pose_holds_everything(state: ControllerState, obs: Observation) -> None:
+    hand = obs.hand_orientation.copy()
+    hand[1, 2] = math.nan
+    new, cmd = step(state, Observation(obs.normal_n, obs.tangential_n, obs.pad_rotations,
+                                       hand, obs.dt_s), PARAMS)
+    assert new is state and cmd.hold is Hold.BAD_POSE
+
+
+@given(states(Mode.GRASP), observations())
+def test_an_absent_inactive_finger_is_ignored(state: ControllerState, obs: Observation) -> None:
+    normal, tangential = obs.normal_n.copy(), obs.tangential_n.copy()
+    normal[3:], tangential[3:] = math.nan, math.nan
+    if state.grasp_type is GraspType.PINCH:
+        normal[2], tangential[2] = math.nan, math.nan
+    full = step(state, obs, PARAMS)
+    absent = step(state, Observation(normal, tangential, obs.pad_rotations,
+                                     obs.hand_orientation, obs.dt_s), PARAMS)
+    assert absent[1].hold is None
+    assert repr(absent) == repr(full)
+
+
+def _quiet(request: Request = Request.NONE, grasp_type: GraspType | None = None) -> Observation:
+    pads = np.stack([np.eye(3)] * 5)
+    return Observation(np.zeros(5), np.zeros((5, 3)), pads, np.eye(3), 0.02, request,
+                       grasp_type)
+
+
+def test_requests_drive_the_documented_transitions() -> None:
+    state = ControllerState.initial(PARAMS)
+    assert (state.mode, state.grasp_size_m) == (Mode.OPEN, HIGH)
+    state, cmd = step(state, _quiet(Request.RELEASE), PARAMS)
+    assert cmd.mode is Mode.OPEN  # nothing to release while open
+    state, cmd = step(state, _quiet(Request.GRASP, GraspType.PINCH), PARAMS)
+    assert (cmd.mode, cmd.grasp_type) == (Mode.GRASP, GraspType.PINCH)
+    assert cmd.grasp_size_m < HIGH  # no contact: below the band, so it closes
+    closing_steps = (HIGH - LOW) / (PARAMS.k_grasp_m_per_n * PARAMS.force_offset_n)
+    for _ in range(math.ceil(closing_steps) + 1):
+        state, cmd = step(state, _quiet(), PARAMS)
+    assert cmd.grasp_size_m == LOW and cmd.f_min_n == PARAMS.force_offset_n
+    state, cmd = step(state, _quiet(Request.RELEASE), PARAMS)
+    assert cmd.mode is Mode.RELEASE and cmd.grasp_size_m == LOW  # no squeeze: no opening
+    state, cmd = step(state, _quiet(Request.GRASP), PARAMS)
+    assert (cmd.mode, cmd.grasp_type) == (Mode.GRASP, GraspType.PINCH)
+    state, cmd = step(state, _quiet(Request.OPEN), PARAMS)
+    assert (cmd.mode, cmd.grasp_size_m) == (Mode.OPEN, HIGH)
+
+
+def test_release_opens_fully_and_then_reports_open() -> None:
+    squeeze = Observation(np.full(5, 10.0), np.zeros((5, 3)), np.stack([np.eye(3)] * 5),
+                          np.eye(3), 0.02)
+    state = ControllerState(Mode.RELEASE, GraspType.TRIPOD, LOW, 10.0)
+    sizes = [state.grasp_size_m]
+    while state.mode is Mode.RELEASE:
+        state, cmd = step(state, squeeze, PARAMS)
+        sizes.append(cmd.grasp_size_m)
+    assert (cmd.mode, cmd.grasp_size_m) == (Mode.OPEN, HIGH)
+    assert np.diff(sizes)[:-1] == pytest.approx(PARAMS.k_release_m_per_n * 10.0)
+    assert abs(len(sizes) - 1 - (HIGH - LOW) / (PARAMS.k_release_m_per_n * 10.0)) <= 1

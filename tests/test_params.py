@@ -1,0 +1,85 @@
+# ControllerParams: the paper's defaults, JSON round trip, and refusal of invalid values.
+"""Examples and a round-trip property of :class:`controller.ControllerParams`."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from pydantic import ValidationError
+
+from controller import ControllerParams, ParamsError
+from controller.params import DEFAULT_SIZE_LIMITS_M
+
+
+def test_defaults_are_the_papers_values() -> None:
+    p = ControllerParams()
+    assert (p.gain, p.force_offset_n, p.alpha_tangential, p.alpha_normal) == (2.0, 0.05, 0.7, 0.5)
+    assert p.support_angle_rad == pytest.approx(math.pi / 2)
+    assert p.size_range_m == DEFAULT_SIZE_LIMITS_M == (0.02, 0.13)
+
+
+@given(
+    gain=st.floats(0.0, 10.0), band=st.floats(0.0, 5.0), k=st.floats(1e-6, 0.1),
+    alpha=st.floats(0.01, 1.0), debounce=st.integers(1, 50),
+    low=st.floats(0.001, 0.1), span=st.floats(0.001, 0.2),
+)
+def test_json_round_trip_is_exact(
+    gain: float, band: float, k: float, alpha: float, debounce: int, low: float, span: float
+) -> None:
+    p = ControllerParams(gain=gain, band_n=band, k_grasp_m_per_n=k, alpha_normal=alpha,
+                         support_debounce=debounce, size_limits_m=(low, low + span))
+    assert ControllerParams.from_json(p.model_dump_json()) == p
+
+
+def test_save_and_load_a_file(tmp_path: Path) -> None:
+    p = ControllerParams(k_grasp_m_per_n=0.0005, support_debounce=3)
+    path = tmp_path / "params.json"
+    p.save(path)
+    assert ControllerParams.load(path) == p
+    (tmp_path / "partial.json").write_text('{"band_n": 0.25}')
+    partial = ControllerParams.load(tmp_path / "partial.json")
+    assert partial.band_n == 0.25 and partial.gain == 2.0  # missing keys take defaults
+
+
+@pytest.mark.parametrize(("text", "field"), [
+    ('{"gain": -1}', "gain"),
+    ('{"alpha_normal": 0}', "alpha_normal"),
+    ('{"alpha_tangential": 1.5}', "alpha_tangential"),
+    ('{"k_grasp_m_per_n": 0}', "k_grasp_m_per_n"),
+    ('{"support_debounce": 0}', "support_debounce"),
+    ('{"support_angle_rad": 4}', "support_angle_rad"),
+    ('{"stale_after_s": -0.1}', "stale_after_s"),
+    ('{"size_limits_m": [0.1, 0.05]}', "size_limits_m"),
+    ('{"gravity_world": [0, 0, 0]}', "gravity_world"),
+    ('{"band_n": "wide"}', "band_n"),
+    ('{"kk": 1}', "kk"),
+    ('{"gain": NaN}', "gain"),
+    ('{"gain": 2.0', "json"),
+])
+def test_invalid_values_are_refused_with_a_message(text: str, field: str) -> None:
+    with pytest.raises(ParamsError, match=field):
+        ControllerParams.from_json(text)
+
+
+def test_invalid_keyword_values_are_refused() -> None:
+    with pytest.raises(ValidationError, match="force_offset_n"):
+        ControllerParams(force_offset_n=-0.05)
+    with pytest.raises(ValidationError, match="support_min_n"):
+        ControllerParams(support_min_n=math.inf)
+
+
+def test_params_are_immutable() -> None:
+    with pytest.raises(ValidationError):
+        ControllerParams().gain = 3.0
+
+
+def test_decoder_range_fills_only_unset_limits() -> None:
+    assert ControllerParams().with_size_range((0.03, 0.11)).size_range_m == (0.03, 0.11)
+    mine = ControllerParams(size_limits_m=(0.04, 0.1))
+    assert mine.with_size_range((0.03, 0.11)).size_range_m == (0.04, 0.1)
+    with pytest.raises(ValidationError):
+        ControllerParams().with_size_range((0.11, 0.03))
