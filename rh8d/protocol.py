@@ -1,0 +1,479 @@
+# Sans-IO Dynamixel Protocol 2.0 codec: packets, CRC-16, byte stuffing, an incremental decoder.
+"""Bytes in, typed packets out, and the reverse; no serial port, no sleep, no clock.
+
+Only Protocol 2.0 is implemented (the RH8D's default and what the vendor's drivers use).
+The version is a setting of :class:`Decoder` so that a 1.0 codec can be added beside this one
+without changing callers; asking for any other version raises ``ValueError``.
+
+Wire format (ROBOTIS e-manual)::
+
+    FF FF FD 00 | ID | LEN_L LEN_H | INST | [ERR] | params | CRC_L CRC_H
+
+``LEN`` counts the stuffed instruction, error and parameter bytes plus the two CRC bytes.
+Stuffing inserts an ``FD`` after every ``FF FF FD`` in that region, so a header can never
+appear inside a packet; the CRC covers the stuffed packet from the first header byte.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from enum import Enum, IntEnum
+
+PROTOCOL_VERSION = 2.0
+HEADER = b"\xff\xff\xfd\x00"
+BROADCAST_ID = 0xFE
+MAX_ID = 0xFC  # 252: the highest id a device may have
+ALERT_BIT = 0x80
+#: Default limit on a whole packet (header to CRC), as ROBOTIS's SDK buffers (1 KiB).
+DEFAULT_MAX_PACKET_SIZE = 1024
+
+_PREFIX_SIZE = 7  # header, id, two length bytes
+_STUFF_FROM = b"\xff\xff\xfd"
+_STUFF_TO = b"\xff\xff\xfd\xfd"
+
+
+class ProtocolError(ValueError):
+    """A packet or instruction parameter block that Protocol 2.0 does not allow."""
+
+
+class Instruction(IntEnum):
+    PING = 0x01
+    READ = 0x02
+    WRITE = 0x03
+    REG_WRITE = 0x04
+    ACTION = 0x05
+    FACTORY_RESET = 0x06
+    REBOOT = 0x08
+    CLEAR = 0x10
+    STATUS = 0x55
+    SYNC_READ = 0x82
+    SYNC_WRITE = 0x83
+    FAST_SYNC_READ = 0x8A
+    BULK_READ = 0x92
+    BULK_WRITE = 0x93
+
+
+class StatusError(IntEnum):
+    """The low seven bits of a status packet's ERR byte."""
+
+    RESULT_FAIL = 1
+    INSTRUCTION = 2
+    CRC = 3
+    DATA_RANGE = 4
+    DATA_LENGTH = 5
+    DATA_LIMIT = 6
+    ACCESS = 7
+
+    @classmethod
+    def _missing_(cls, value: object) -> StatusError | None:
+        """Codes the e-manual does not define become ``UNKNOWN_<n>``, never a silent None."""
+        if not isinstance(value, int) or not 0 < value < ALERT_BIT:
+            return None
+        member = int.__new__(cls, value)
+        member._name_ = f"UNKNOWN_{value}"
+        member._value_ = value
+        return member
+
+
+class RejectReason(Enum):
+    BAD_CRC = "bad CRC"
+    BAD_LENGTH = "bad length"
+    GARBAGE = "garbage"
+    BAD_STUFFING = "bad stuffing"
+
+
+@dataclass(frozen=True, slots=True)
+class StatusPacket:
+    """A device's reply; ``params`` exclude the ERR byte."""
+
+    id: int
+    error: int
+    params: bytes
+
+    @property
+    def alert(self) -> bool:
+        """The device has a hardware error: read its hardware-error register."""
+        return bool(self.error & ALERT_BIT)
+
+    @property
+    def status_error(self) -> StatusError | None:
+        code = self.error & 0x7F
+        return StatusError(code) if code else None
+
+
+@dataclass(frozen=True, slots=True)
+class InstructionPacket:
+    """A request from the host (what an emulated device receives)."""
+
+    id: int
+    instruction: int
+    params: bytes
+
+
+@dataclass(frozen=True, slots=True)
+class Rejected:
+    """Bytes the decoder dropped, and why; ``raw`` is exactly the bytes dropped."""
+
+    reason: RejectReason
+    raw: bytes
+
+
+Packet = StatusPacket | InstructionPacket
+Event = StatusPacket | InstructionPacket | Rejected
+
+
+def _make_crc_table() -> tuple[int, ...]:
+    table = []
+    for byte in range(256):
+        crc = byte << 8
+        for _ in range(8):
+            crc = (crc << 1) ^ 0x8005 if crc & 0x8000 else crc << 1
+        table.append(crc & 0xFFFF)
+    return tuple(table)
+
+
+_CRC_TABLE = _make_crc_table()
+
+
+def crc16(data: bytes | bytearray | memoryview) -> int:
+    """CRC-16 of Protocol 2.0: polynomial 0x8005, initial value 0, not reflected."""
+    crc = 0
+    table = _CRC_TABLE
+    for byte in data:
+        crc = ((crc << 8) & 0xFFFF) ^ table[(crc >> 8) ^ byte]
+    return crc
+
+
+def stuff(body: bytes) -> bytes:
+    """Insert an ``FD`` after every ``FF FF FD`` (instruction, error and parameter bytes)."""
+    return body.replace(_STUFF_FROM, _STUFF_TO)
+
+
+def unstuff(body: bytes) -> bytes:
+    """Undo :func:`stuff`; ``ProtocolError`` if some ``FF FF FD`` lacks its stuffing byte."""
+    if _STUFF_FROM not in body:
+        return body
+    if body.count(_STUFF_FROM) != body.count(_STUFF_TO):
+        raise ProtocolError(f"unstuffed FF FF FD in packet body {body.hex(' ')}")
+    return body.replace(_STUFF_TO, _STUFF_FROM)
+
+
+def _check_id(id: int, *, broadcast: bool) -> None:
+    if not (0 <= id <= MAX_ID or (broadcast and id == BROADCAST_ID)):
+        allowed = "0..252 or 254 (broadcast)" if broadcast else "0..252"
+        raise ProtocolError(f"id {id} out of range {allowed}")
+
+
+def _u16(value: int, what: str) -> bytes:
+    if not 0 <= value <= 0xFFFF:
+        raise ProtocolError(f"{what} {value} out of range 0..65535")
+    return value.to_bytes(2, "little")
+
+
+def _frame(id: int, body: bytes) -> bytes:
+    stuffed = stuff(body)
+    length = len(stuffed) + 2
+    if length > 0xFFFF:
+        raise ProtocolError(f"packet of {length} bytes exceeds the 16-bit length field")
+    head = HEADER + bytes((id, length & 0xFF, length >> 8)) + stuffed
+    return head + crc16(head).to_bytes(2, "little")
+
+
+def encode_instruction(id: int, instruction: Instruction, params: bytes = b"") -> bytes:
+    """One instruction packet to ``id`` (0..252, or ``BROADCAST_ID``)."""
+    _check_id(id, broadcast=True)
+    if not 0 <= instruction <= 0xFF or instruction == Instruction.STATUS:
+        raise ProtocolError(f"instruction {instruction} is not a host instruction")
+    return _frame(id, bytes((instruction,)) + params)
+
+
+def encode_status(id: int, error: int, params: bytes = b"") -> bytes:
+    """One status packet from device ``id`` (0..252): what an emulated device replies."""
+    _check_id(id, broadcast=False)
+    if not 0 <= error <= 0xFF:
+        raise ProtocolError(f"error byte {error} out of range 0..255")
+    return _frame(id, bytes((Instruction.STATUS, error)) + params)
+
+
+def encode_ping(id: int) -> bytes:
+    return encode_instruction(id, Instruction.PING)
+
+
+def encode_read(id: int, address: int, length: int) -> bytes:
+    return encode_instruction(id, Instruction.READ, _address_length(address, length))
+
+
+def encode_write(id: int, address: int, data: bytes) -> bytes:
+    return encode_instruction(id, Instruction.WRITE, _address_data(address, data))
+
+
+def encode_reg_write(id: int, address: int, data: bytes) -> bytes:
+    """A write that waits for ACTION to take effect."""
+    return encode_instruction(id, Instruction.REG_WRITE, _address_data(address, data))
+
+
+def encode_action(id: int) -> bytes:
+    return encode_instruction(id, Instruction.ACTION)
+
+
+def encode_reboot(id: int) -> bytes:
+    return encode_instruction(id, Instruction.REBOOT)
+
+
+def encode_factory_reset(id: int, mode: int = 0xFF) -> bytes:
+    """``mode`` 0xFF resets everything, 0x01 all but the id, 0x02 all but id and baud rate."""
+    if mode not in (0x01, 0x02, 0xFF):
+        raise ProtocolError(f"factory reset mode {mode:#x} is not 0x01, 0x02 or 0xFF")
+    return encode_instruction(id, Instruction.FACTORY_RESET, bytes((mode,)))
+
+
+#: The fixed key that must follow CLEAR's option byte (e-manual: 0x44 0x58 0x4C 0x22).
+CLEAR_KEY = b"\x44\x58\x4c\x22"
+
+
+def encode_clear(id: int, option: int = 0x01) -> bytes:
+    """CLEAR; option 0x01 resets the multi-turn present position (e-manual)."""
+    if not 0 <= option <= 0xFF:
+        raise ProtocolError(f"clear option {option} out of range 0..255")
+    return encode_instruction(id, Instruction.CLEAR, bytes((option,)) + CLEAR_KEY)
+
+
+def encode_sync_read(ids: Sequence[int], address: int, length: int) -> bytes:
+    """Read the same block from several devices; each replies in the order of ``ids``."""
+    _check_ids(ids)
+    return encode_instruction(
+        BROADCAST_ID, Instruction.SYNC_READ, _address_length(address, length) + bytes(ids)
+    )
+
+
+def encode_sync_write(address: int, length: int, data_by_id: Mapping[int, bytes]) -> bytes:
+    """Write ``length`` bytes from ``address`` to each device; no device replies."""
+    _check_ids(list(data_by_id))
+    parts = [_address_length(address, length)]
+    for id, data in data_by_id.items():
+        if len(data) != length:
+            raise ProtocolError(f"sync write data for id {id} is {len(data)} bytes, not {length}")
+        parts.append(bytes((id,)) + data)
+    return encode_instruction(BROADCAST_ID, Instruction.SYNC_WRITE, b"".join(parts))
+
+
+def encode_bulk_read(items: Sequence[tuple[int, int, int]]) -> bytes:
+    """Read a different block ``(id, address, length)`` from each device."""
+    _check_ids([id for id, _, _ in items])
+    params = b"".join(bytes((id,)) + _address_length(a, n) for id, a, n in items)
+    return encode_instruction(BROADCAST_ID, Instruction.BULK_READ, params)
+
+
+def encode_bulk_write(items: Sequence[tuple[int, int, bytes]]) -> bytes:
+    """Write a different block ``(id, address, data)`` to each device; no device replies."""
+    _check_ids([id for id, _, _ in items])
+    params = b"".join(bytes((id,)) + _address_length(a, len(data)) + data for id, a, data in items)
+    return encode_instruction(BROADCAST_ID, Instruction.BULK_WRITE, params)
+
+
+def _check_ids(ids: Sequence[int]) -> None:
+    if not ids:
+        raise ProtocolError("no ids given")
+    for id in ids:
+        _check_id(id, broadcast=False)
+    if len(set(ids)) != len(ids):
+        raise ProtocolError(f"duplicate ids in {list(ids)}")
+
+
+def _address_length(address: int, length: int) -> bytes:
+    if length < 1:
+        raise ProtocolError(f"length {length} must be at least 1")
+    return _u16(address, "address") + _u16(length, "length")
+
+
+def _address_data(address: int, data: bytes) -> bytes:
+    if not data:
+        raise ProtocolError("no data to write")
+    return _u16(address, "address") + data
+
+
+# Instruction parameter parsers (what an emulated device needs).
+
+
+def _need(params: bytes, size: int, what: str, *, exact: bool = True) -> None:
+    if len(params) < size or (exact and len(params) != size):
+        kind = "exactly" if exact else "at least"
+        raise ProtocolError(f"{what} needs {kind} {size} parameter bytes, got {len(params)}")
+
+
+def _parse_address_length(params: bytes, what: str) -> tuple[int, int]:
+    address, length = struct.unpack_from("<HH", params)
+    if length < 1:
+        raise ProtocolError(f"{what} of length 0")
+    return int(address), int(length)
+
+
+def _parse_id_list(raw: Iterable[int], what: str) -> list[int]:
+    ids = list(raw)
+    if len(set(ids)) != len(ids):
+        raise ProtocolError(f"{what} names an id twice: {ids}")
+    for id in ids:
+        if id > MAX_ID:
+            raise ProtocolError(f"{what} names id {id}, above {MAX_ID}")
+    return ids
+
+
+def parse_read_params(params: bytes) -> tuple[int, int]:
+    """READ parameters -> ``(address, length)``."""
+    _need(params, 4, "READ")
+    return _parse_address_length(params, "READ")
+
+
+def parse_write_params(params: bytes) -> tuple[int, bytes]:
+    """WRITE or REG_WRITE parameters -> ``(address, data)``."""
+    _need(params, 3, "WRITE", exact=False)
+    return int.from_bytes(params[:2], "little"), bytes(params[2:])
+
+
+def parse_sync_read_params(params: bytes) -> tuple[int, int, list[int]]:
+    """SYNC_READ parameters -> ``(address, length, ids)`` in reply order."""
+    _need(params, 5, "SYNC_READ", exact=False)
+    address, length = _parse_address_length(params, "SYNC_READ")
+    return address, length, _parse_id_list(params[4:], "SYNC_READ")
+
+
+def parse_sync_write_params(params: bytes) -> tuple[int, int, dict[int, bytes]]:
+    """SYNC_WRITE parameters -> ``(address, length, {id: data})``."""
+    _need(params, 6, "SYNC_WRITE", exact=False)
+    address, length = _parse_address_length(params, "SYNC_WRITE")
+    body = params[4:]
+    if len(body) % (length + 1):
+        raise ProtocolError(
+            f"SYNC_WRITE body of {len(body)} bytes is not a whole number of {length + 1}-byte items"
+        )
+    items = [body[i : i + length + 1] for i in range(0, len(body), length + 1)]
+    ids = _parse_id_list((item[0] for item in items), "SYNC_WRITE")
+    return address, length, {id: bytes(item[1:]) for id, item in zip(ids, items, strict=True)}
+
+
+def parse_bulk_read_params(params: bytes) -> list[tuple[int, int, int]]:
+    """BULK_READ parameters -> ``[(id, address, length), ...]`` in reply order."""
+    if not params or len(params) % 5:
+        raise ProtocolError(f"BULK_READ needs 5-byte items, got {len(params)} bytes")
+    items = []
+    for offset in range(0, len(params), 5):
+        address, length = _parse_address_length(params[offset + 1 : offset + 5], "BULK_READ")
+        items.append((params[offset], address, length))
+    _parse_id_list((id for id, _, _ in items), "BULK_READ")
+    return items
+
+
+def parse_bulk_write_params(params: bytes) -> list[tuple[int, int, bytes]]:
+    """BULK_WRITE parameters -> ``[(id, address, data), ...]``."""
+    items = []
+    offset = 0
+    while offset < len(params):
+        if len(params) - offset < 6:
+            raise ProtocolError(f"BULK_WRITE item at byte {offset} is truncated")
+        address, length = _parse_address_length(params[offset + 1 : offset + 5], "BULK_WRITE")
+        end = offset + 5 + length
+        if end > len(params):
+            raise ProtocolError(f"BULK_WRITE item at byte {offset} announces {length} bytes")
+        items.append((params[offset], address, bytes(params[offset + 5 : end])))
+        offset = end
+    if not items:
+        raise ProtocolError("BULK_WRITE without items")
+    _parse_id_list((id for id, _, _ in items), "BULK_WRITE")
+    return items
+
+
+# The incremental decoder.
+
+
+def _next_start(buf: bytearray, begin: int, stop: int) -> int:
+    """First index in ``[begin, stop)`` where a header starts or may start; else ``stop``.
+
+    A header cut off by the end of the buffer counts: its packet may still be arriving.
+    """
+    found = buf.find(HEADER, begin, stop + 3)
+    if found >= 0:
+        return found
+    for i in range(max(begin, len(buf) - 3), min(stop, len(buf))):
+        if HEADER.startswith(buf[i:]):
+            return i
+    return stop
+
+
+class Decoder:
+    """Turns a byte stream, fed in any chunks, into packets and reports of what it dropped.
+
+    A packet is yielded only when its CRC (checked on the stuffed bytes, before unstuffing),
+    length and stuffing are all valid. After a rejected packet the decoder resumes at the
+    next header *inside* it, so a truncated packet never swallows the good one behind it.
+    ``max_packet_size`` bounds a whole packet: a larger announced length is ``BAD_LENGTH``.
+    Only ``version=2.0`` is implemented.
+    """
+
+    def __init__(
+        self, *, max_packet_size: int = DEFAULT_MAX_PACKET_SIZE, version: float = PROTOCOL_VERSION
+    ) -> None:
+        if version != PROTOCOL_VERSION:
+            raise ValueError(f"protocol version {version} is not implemented (only 2.0)")
+        if max_packet_size < _PREFIX_SIZE + 3:
+            raise ValueError(f"max_packet_size {max_packet_size} cannot hold any packet")
+        self.max_packet_size = max_packet_size
+        self._buf = bytearray()
+
+    def pending(self) -> int:
+        """Bytes held back because they may be the start of a packet still arriving."""
+        return len(self._buf)
+
+    def feed(self, data: bytes) -> list[Event]:
+        buf = self._buf
+        buf += data
+        events: list[Event] = []
+        pos = 0
+        n = len(buf)
+        while pos < n:
+            start = _next_start(buf, pos, n)
+            if start > pos:
+                events.append(Rejected(RejectReason.GARBAGE, bytes(buf[pos:start])))
+                pos = start
+                continue
+            if n - pos < _PREFIX_SIZE:
+                break
+            length = buf[pos + 5] | buf[pos + 6] << 8
+            reason: RejectReason | None = None
+            if buf[pos + 4] > BROADCAST_ID or buf[pos + 4] == MAX_ID + 1:
+                reason, end = RejectReason.GARBAGE, pos + _PREFIX_SIZE
+            elif length < 3 or length + _PREFIX_SIZE > self.max_packet_size:
+                reason, end = RejectReason.BAD_LENGTH, pos + _PREFIX_SIZE
+            else:
+                end = pos + _PREFIX_SIZE + length
+                if end > n:
+                    break
+                packet_or_reason = self._packet(buf, pos, end)
+                if isinstance(packet_or_reason, RejectReason):
+                    reason = packet_or_reason
+                else:
+                    events.append(packet_or_reason)
+                    pos = end
+                    continue
+            skip = _next_start(buf, pos + 1, end)
+            events.append(Rejected(reason, bytes(buf[pos:skip])))
+            pos = skip
+        del buf[:pos]
+        return events
+
+    @staticmethod
+    def _packet(buf: bytearray, pos: int, end: int) -> Packet | RejectReason:
+        """The complete frame ``buf[pos:end]`` as a packet, or why it is not one."""
+        if crc16(buf[pos : end - 2]) != buf[end - 2] | buf[end - 1] << 8:
+            return RejectReason.BAD_CRC
+        try:
+            body = unstuff(bytes(buf[pos + _PREFIX_SIZE : end - 2]))
+        except ProtocolError:
+            return RejectReason.BAD_STUFFING
+        id = buf[pos + 4]
+        if body[0] != Instruction.STATUS:
+            return InstructionPacket(id, body[0], body[1:])
+        if len(body) < 2:
+            return RejectReason.BAD_LENGTH
+        return StatusPacket(id, body[1], body[2:])

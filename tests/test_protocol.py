@@ -1,0 +1,471 @@
+# Tests of the sans-IO Protocol 2.0 codec: vectors, round trips, chunking, garbage, corruption.
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rh8d import protocol as p
+from rh8d.protocol import (
+    BROADCAST_ID,
+    Decoder,
+    Event,
+    Instruction,
+    InstructionPacket,
+    ProtocolError,
+    Rejected,
+    RejectReason,
+    StatusError,
+    StatusPacket,
+)
+
+PING_1 = bytes.fromhex("FF FF FD 00 01 03 00 01 19 4E")
+READ_1_132_4 = bytes.fromhex("FF FF FD 00 01 07 00 02 84 00 04 00 1D 15")
+
+# Bytes biased towards the header and stuffing pattern, so FF FF FD runs are common.
+wire_byte = st.one_of(st.sampled_from([0xFF, 0xFD, 0x00]), st.integers(0, 255))
+payload = st.lists(wire_byte, max_size=60).map(bytes)
+nonempty_payload = st.lists(wire_byte, min_size=1, max_size=60).map(bytes)
+device_id = st.integers(0, p.MAX_ID)
+target_id = st.one_of(device_id, st.just(BROADCAST_ID))
+u16 = st.integers(0, 0xFFFF)
+length16 = st.integers(1, 0xFFFF)
+id_list = st.lists(device_id, min_size=1, max_size=12, unique=True)
+
+
+def decode_all(data: bytes) -> list[Event]:
+    return Decoder().feed(data)
+
+
+def only_packet(frame: bytes) -> StatusPacket | InstructionPacket:
+    decoder = Decoder()
+    events = decoder.feed(frame)
+    assert len(events) == 1 and decoder.pending() == 0, events
+    packet = events[0]
+    assert not isinstance(packet, Rejected)
+    return packet
+
+
+def only_instruction(frame: bytes) -> InstructionPacket:
+    packet = only_packet(frame)
+    assert isinstance(packet, InstructionPacket)
+    return packet
+
+
+def reencode(event: Event) -> bytes:
+    if isinstance(event, Rejected):
+        return event.raw
+    if isinstance(event, StatusPacket):
+        return p.encode_status(event.id, event.error, event.params)
+    return p.encode_instruction(event.id, Instruction(event.instruction), event.params)
+
+
+def crc16_bitwise(data: bytes) -> int:
+    """Independent bit-at-a-time CRC-16 (poly 0x8005, init 0, MSB first)."""
+    crc = 0
+    for byte in data:
+        for bit in range(7, -1, -1):
+            top = (crc >> 15) ^ ((byte >> bit) & 1)
+            crc = ((crc << 1) & 0xFFFF) ^ (0x8005 if top else 0)
+    return crc
+
+
+# The e-manual vectors.
+
+
+def test_emanual_ping_vector() -> None:
+    assert p.encode_ping(1) == PING_1
+    assert p.crc16(PING_1[:-2]) == 0x4E19
+    assert only_packet(PING_1) == InstructionPacket(1, Instruction.PING, b"")
+
+
+def test_emanual_read_vector() -> None:
+    assert p.encode_read(1, 132, 4) == READ_1_132_4
+    assert p.crc16(READ_1_132_4[:-2]) == 0x151D
+    packet = only_packet(READ_1_132_4)
+    assert packet == InstructionPacket(1, Instruction.READ, bytes.fromhex("84 00 04 00"))
+    assert p.parse_read_params(packet.params) == (132, 4)
+
+
+@given(st.binary(max_size=200))
+def test_crc_matches_bitwise_reference(data: bytes) -> None:
+    assert p.crc16(data) == crc16_bitwise(data)
+
+
+# Stuffing.
+
+
+def test_stuffing_example() -> None:
+    assert p.stuff(b"\x01\xff\xff\xfd\x02") == b"\x01\xff\xff\xfd\xfd\x02"
+    assert p.unstuff(b"\x01\xff\xff\xfd\xfd\x02") == b"\x01\xff\xff\xfd\x02"
+    assert p.stuff(b"\xff\xff\xfd\xfd") == b"\xff\xff\xfd\xfd\xfd"
+
+
+@given(payload)
+def test_stuffing_round_trip_and_hides_headers(body: bytes) -> None:
+    stuffed = p.stuff(body)
+    assert p.unstuff(stuffed) == body
+    assert p.HEADER not in stuffed
+    assert len(stuffed) == len(body) + body.count(b"\xff\xff\xfd")
+
+
+@pytest.mark.parametrize("body", [b"\xff\xff\xfd", b"\xff\xff\xfd\x00", b"\x01\xff\xff\xfd\x02"])
+def test_unstuff_rejects_missing_stuffing(body: bytes) -> None:
+    with pytest.raises(ProtocolError, match="unstuffed"):
+        p.unstuff(body)
+
+
+# Round trips of every instruction and of status packets.
+
+
+@given(target_id)
+def test_round_trip_no_param_instructions(id: int) -> None:
+    for encode, instruction in [
+        (p.encode_ping, Instruction.PING),
+        (p.encode_action, Instruction.ACTION),
+        (p.encode_reboot, Instruction.REBOOT),
+    ]:
+        assert only_packet(encode(id)) == InstructionPacket(id, instruction, b"")
+
+
+@given(target_id, u16, length16)
+def test_round_trip_read(id: int, address: int, length: int) -> None:
+    packet = only_instruction(p.encode_read(id, address, length))
+    assert (packet.id, packet.instruction) == (id, Instruction.READ)
+    assert p.parse_read_params(packet.params) == (address, length)
+
+
+@pytest.mark.parametrize(
+    ("encode", "instruction"),
+    [(p.encode_write, Instruction.WRITE), (p.encode_reg_write, Instruction.REG_WRITE)],
+)
+@given(id=target_id, address=u16, data=nonempty_payload)
+def test_round_trip_write(
+    encode: Callable[[int, int, bytes], bytes],
+    instruction: Instruction,
+    id: int,
+    address: int,
+    data: bytes,
+) -> None:
+    packet = only_instruction(encode(id, address, data))
+    assert (packet.id, packet.instruction) == (id, instruction)
+    assert p.parse_write_params(packet.params) == (address, data)
+
+
+@given(target_id, st.sampled_from([0x01, 0x02, 0xFF]))
+def test_round_trip_factory_reset(id: int, mode: int) -> None:
+    assert only_packet(p.encode_factory_reset(id, mode)) == InstructionPacket(
+        id, Instruction.FACTORY_RESET, bytes((mode,))
+    )
+
+
+@given(target_id, st.integers(0, 255))
+def test_round_trip_clear(id: int, option: int) -> None:
+    assert only_packet(p.encode_clear(id, option)) == InstructionPacket(
+        id, Instruction.CLEAR, bytes((option,)) + p.CLEAR_KEY
+    )
+
+
+@given(id_list, u16, length16)
+def test_round_trip_sync_read(ids: list[int], address: int, length: int) -> None:
+    packet = only_instruction(p.encode_sync_read(ids, address, length))
+    assert (packet.id, packet.instruction) == (BROADCAST_ID, Instruction.SYNC_READ)
+    assert p.parse_sync_read_params(packet.params) == (address, length, ids)
+
+
+@given(u16, st.integers(1, 12), id_list, st.data())
+def test_round_trip_sync_write(
+    address: int, length: int, ids: list[int], data: st.DataObject
+) -> None:
+    block = st.lists(wire_byte, min_size=length, max_size=length).map(bytes)
+    data_by_id = {id: data.draw(block) for id in ids}
+    packet = only_instruction(p.encode_sync_write(address, length, data_by_id))
+    assert (packet.id, packet.instruction) == (BROADCAST_ID, Instruction.SYNC_WRITE)
+    assert p.parse_sync_write_params(packet.params) == (address, length, data_by_id)
+
+
+@given(
+    st.lists(
+        st.tuples(device_id, u16, length16), min_size=1, max_size=10, unique_by=lambda item: item[0]
+    )
+)
+def test_round_trip_bulk_read(items: list[tuple[int, int, int]]) -> None:
+    packet = only_instruction(p.encode_bulk_read(items))
+    assert (packet.id, packet.instruction) == (BROADCAST_ID, Instruction.BULK_READ)
+    assert p.parse_bulk_read_params(packet.params) == items
+
+
+@given(
+    st.lists(
+        st.tuples(device_id, u16, nonempty_payload),
+        min_size=1,
+        max_size=8,
+        unique_by=lambda item: item[0],
+    )
+)
+def test_round_trip_bulk_write(items: list[tuple[int, int, bytes]]) -> None:
+    packet = only_instruction(p.encode_bulk_write(items))
+    assert (packet.id, packet.instruction) == (BROADCAST_ID, Instruction.BULK_WRITE)
+    assert p.parse_bulk_write_params(packet.params) == items
+
+
+@given(device_id, st.integers(0, 255), payload)
+def test_round_trip_status(id: int, error: int, params: bytes) -> None:
+    assert only_packet(p.encode_status(id, error, params)) == StatusPacket(id, error, params)
+
+
+@given(device_id, st.integers(1, 40))
+def test_status_full_of_header_bytes(id: int, repeats: int) -> None:
+    params = (p.HEADER + b"\xff\xff\xfd") * repeats
+    frame = p.encode_status(id, 0, params)
+    assert frame.count(p.HEADER) == 1
+    assert only_packet(frame) == StatusPacket(id, 0, params)
+
+
+# Streams: chunking, garbage, corruption.
+
+status_packets = st.builds(StatusPacket, device_id, st.integers(0, 255), payload)
+instruction_packets = st.builds(
+    InstructionPacket,
+    target_id,
+    st.sampled_from([i for i in Instruction if i != Instruction.STATUS]),
+    payload,
+)
+packet_lists = st.lists(st.one_of(status_packets, instruction_packets), min_size=1, max_size=6)
+
+
+def packets_of(events: list[Event]) -> list[Event]:
+    return [event for event in events if not isinstance(event, Rejected)]
+
+
+@given(packet_lists, st.data())
+def test_decoding_after_arbitrary_chunking(
+    packets: list[StatusPacket | InstructionPacket], data: st.DataObject
+) -> None:
+    stream = b"".join(reencode(packet) for packet in packets)
+    cuts = sorted(data.draw(st.lists(st.integers(0, len(stream)), max_size=20)))
+    decoder = Decoder()
+    events: list[Event] = []
+    for start, end in zip([0, *cuts], [*cuts, len(stream)], strict=True):
+        events += decoder.feed(stream[start:end])
+    assert events == packets
+    assert decoder.pending() == 0
+
+
+@settings(derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(packet_lists, st.data())
+def test_garbage_between_packets_is_reported_and_skipped(
+    packets: list[StatusPacket | InstructionPacket], data: st.DataObject
+) -> None:
+    garbage = st.lists(wire_byte, max_size=30).map(bytes)
+    stream = b"".join(data.draw(garbage) + reencode(packet) for packet in packets)
+    stream += data.draw(garbage)
+    chunk = data.draw(st.integers(1, 64))
+    decoder = Decoder()
+    events: list[Event] = []
+    for start in range(0, len(stream), chunk):
+        events += decoder.feed(stream[start : start + chunk])
+    assert packets_of(events) == packets
+    # Every byte is accounted for: a packet, a report of what was dropped, or still pending.
+    accounted = b"".join(reencode(event) for event in events)
+    assert accounted == stream[: len(stream) - decoder.pending()]
+
+
+SENTINEL = p.encode_status(7, 0, b"sentinel")
+PADDING = bytes(p.DEFAULT_MAX_PACKET_SIZE)  # long enough to complete any announced frame
+
+
+def assert_corruption_caught(original: bytes, corrupted: bytes) -> None:
+    """A corrupted packet is never yielded, and the packet behind it is never lost."""
+    assert corrupted != original
+    events = Decoder().feed(corrupted + SENTINEL + PADDING)
+    assert packets_of(events) == [StatusPacket(7, 0, b"sentinel")]
+    assert any(isinstance(event, Rejected) for event in events)
+
+
+frames = st.one_of(status_packets, instruction_packets).map(reencode)
+
+
+@settings(derandomize=True)
+@given(frames, st.data())
+def test_single_byte_corruption_is_never_accepted(frame: bytes, data: st.DataObject) -> None:
+    index = data.draw(st.integers(0, len(frame) - 1))
+    value = data.draw(st.integers(0, 255).filter(lambda v: v != frame[index]))
+    assert_corruption_caught(frame, frame[:index] + bytes((value,)) + frame[index + 1 :])
+
+
+@settings(derandomize=True)
+@given(frames, st.data())
+def test_multi_byte_corruption_is_never_accepted(frame: bytes, data: st.DataObject) -> None:
+    # Errors CRC-16 (0x8005 = (x+1)(x^15+x+1)) provably detects: any odd number of flipped
+    # bits in the frame after its length field.
+    positions = data.draw(
+        st.lists(st.integers(7, len(frame) - 1), min_size=2, max_size=8, unique=True)
+    )
+    masks = [data.draw(st.integers(1, 255)) for _ in positions]
+    if sum(bin(mask).count("1") for mask in masks) % 2 == 0:
+        masks[0] ^= 1 if masks[0] != 1 else 3
+    corrupted = bytearray(frame)
+    for position, mask in zip(positions, masks, strict=True):
+        corrupted[position] ^= mask
+    assert_corruption_caught(frame, bytes(corrupted))
+
+
+@settings(derandomize=True)
+@given(frames, st.data())
+def test_truncated_packet_does_not_swallow_the_next(frame: bytes, data: st.DataObject) -> None:
+    cut = data.draw(st.integers(1, len(frame) - 1))
+    assert_corruption_caught(frame, frame[:cut])
+
+
+# Explicit rejections.
+
+
+def test_absurd_length_is_reported_and_next_packet_kept() -> None:
+    bad = p.HEADER + b"\x01\xff\xff"
+    events = Decoder().feed(bad + PING_1)
+    assert events == [Rejected(RejectReason.BAD_LENGTH, bad), InstructionPacket(1, 1, b"")]
+
+
+def test_max_packet_size_is_a_setting() -> None:
+    frame = p.encode_status(1, 0, bytes(100))
+    assert Decoder(max_packet_size=len(frame)).feed(frame) == [StatusPacket(1, 0, bytes(100))]
+    events = Decoder(max_packet_size=len(frame) - 1).feed(frame)
+    assert events[0] == Rejected(RejectReason.BAD_LENGTH, frame[:7])
+    assert packets_of(events) == []
+
+
+def test_too_short_lengths_are_bad_length() -> None:
+    short = p.HEADER + b"\x01\x02\x00"
+    assert Decoder().feed(short)[0] == Rejected(RejectReason.BAD_LENGTH, short)
+    head = p.HEADER + b"\x01\x03\x00\x55"  # a status without its ERR byte
+    status_without_error = head + p.crc16(head).to_bytes(2, "little")
+    assert Decoder().feed(status_without_error) == [
+        Rejected(RejectReason.BAD_LENGTH, status_without_error)
+    ]
+
+
+def test_bad_crc_is_reported() -> None:
+    frame = bytearray(READ_1_132_4)
+    frame[-1] ^= 0x01
+    assert Decoder().feed(bytes(frame)) == [Rejected(RejectReason.BAD_CRC, bytes(frame))]
+
+
+def test_missing_stuffing_is_reported_even_with_a_valid_crc() -> None:
+    head = p.HEADER + b"\x01\x08\x00\x55\x00\xff\xff\xfd\x01"
+    frame = head + p.crc16(head).to_bytes(2, "little")
+    assert Decoder().feed(frame) == [Rejected(RejectReason.BAD_STUFFING, frame)]
+
+
+def test_invalid_id_is_not_a_packet() -> None:
+    head = p.HEADER + b"\xff\x03\x00\x01"
+    frame = head + p.crc16(head).to_bytes(2, "little")
+    events = Decoder().feed(frame + PING_1)
+    assert packets_of(events) == [InstructionPacket(1, 1, b"")]
+    assert events[0] == Rejected(RejectReason.GARBAGE, frame[:7])
+
+
+def test_partial_packet_is_kept_across_feeds() -> None:
+    decoder = Decoder()
+    assert decoder.feed(b"\x00" + READ_1_132_4[:3]) == [Rejected(RejectReason.GARBAGE, b"\x00")]
+    assert decoder.pending() == 3
+    assert decoder.feed(READ_1_132_4[3:9]) == []
+    assert decoder.pending() == 9
+    assert decoder.feed(READ_1_132_4[9:]) == [InstructionPacket(1, 2, READ_1_132_4[8:12])]
+    assert decoder.pending() == 0
+
+
+def test_only_version_2_is_implemented() -> None:
+    with pytest.raises(ValueError, match=r"only 2\.0"):
+        Decoder(version=1.0)
+
+
+# Status packet fields.
+
+
+def test_status_error_bits() -> None:
+    assert StatusPacket(1, 0, b"").status_error is None
+    assert not StatusPacket(1, 0x04, b"").alert
+    alert = StatusPacket(1, 0x80 | 0x04, b"")
+    assert alert.alert and alert.status_error is StatusError.DATA_RANGE
+    assert StatusPacket(1, 0x80, b"").status_error is None
+    unknown = StatusPacket(1, 0x09, b"").status_error
+    assert unknown == 9 and unknown is not None and unknown.name == "UNKNOWN_9"
+
+
+# Encoder and parser errors.
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: p.encode_ping(253),
+        lambda: p.encode_ping(-1),
+        lambda: p.encode_status(BROADCAST_ID, 0),
+        lambda: p.encode_status(1, 256),
+        lambda: p.encode_read(1, 0x10000, 1),
+        lambda: p.encode_read(1, 0, 0),
+        lambda: p.encode_write(1, 0, b""),
+        lambda: p.encode_factory_reset(1, 0x03),
+        lambda: p.encode_clear(1, 256),
+        lambda: p.encode_sync_read([], 0, 2),
+        lambda: p.encode_sync_read([1, 1], 0, 2),
+        lambda: p.encode_sync_read([BROADCAST_ID], 0, 2),
+        lambda: p.encode_sync_write(30, 4, {31: b"\x00\x01\x02"}),
+        lambda: p.encode_bulk_read([(1, 0, 2), (1, 4, 2)]),
+        lambda: p.encode_bulk_write([]),
+        lambda: p.encode_instruction(1, Instruction.STATUS),
+        lambda: p.encode_instruction(1, Instruction.WRITE, bytes(0x10000)),
+    ],
+)
+def test_encoders_refuse_bad_input(call: Callable[[], bytes]) -> None:
+    with pytest.raises(ProtocolError):
+        call()
+    assert issubclass(ProtocolError, ValueError)
+
+
+PARSERS_AND_ENCODERS: list[tuple[Callable[[bytes], Any], Callable[[Any], bytes]]] = [
+    (p.parse_read_params, lambda r: p.encode_read(1, *r)),
+    (p.parse_write_params, lambda r: p.encode_write(1, *r)),
+    (p.parse_sync_read_params, lambda r: p.encode_sync_read(r[2], r[0], r[1])),
+    (p.parse_sync_write_params, lambda r: p.encode_sync_write(*r)),
+    (p.parse_bulk_read_params, p.encode_bulk_read),
+    (p.parse_bulk_write_params, p.encode_bulk_write),
+]
+
+
+@pytest.mark.parametrize(("parse", "encode"), PARSERS_AND_ENCODERS)
+@given(params=st.lists(st.one_of(st.integers(0, 3), st.integers(0, 255)), max_size=24).map(bytes))
+def test_param_parsers_accept_exactly_what_encoders_produce(
+    parse: Callable[[bytes], Any], encode: Callable[[Any], bytes], params: bytes
+) -> None:
+    try:
+        parsed = parse(params)
+    except ProtocolError:
+        return
+    assert only_packet(encode(parsed)).params == params
+
+
+@pytest.mark.parametrize(
+    ("parse", "params"),
+    [
+        (p.parse_read_params, b"\x00\x00\x04"),
+        (p.parse_read_params, b"\x00\x00\x00\x00"),
+        (p.parse_write_params, b"\x1e\x00"),
+        (p.parse_sync_read_params, b"\x1e\x00\x28\x00"),
+        (p.parse_sync_read_params, b"\x1e\x00\x28\x00\x1f\x1f"),
+        (p.parse_sync_read_params, b"\x1e\x00\x28\x00\xfe"),
+        (p.parse_sync_write_params, b"\x1e\x00\x02\x00\x1f\x00"),
+        (p.parse_bulk_read_params, b"\x1f\x1e\x00\x02"),
+        (p.parse_bulk_write_params, b"\x1f\x1e\x00\x02\x00\x01"),
+        (p.parse_bulk_write_params, b""),
+    ],
+)
+def test_param_parsers_refuse_malformed_params(
+    parse: Callable[[bytes], object], params: bytes
+) -> None:
+    with pytest.raises(ProtocolError):
+        parse(params)
