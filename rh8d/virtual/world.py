@@ -1,0 +1,638 @@
+# The MuJoCo world of the virtual hand: RH8D model on an arm flange, table, box, one object.
+"""A physics world built in code from :mod:`rh8d.description` (no hand-copied numbers).
+
+Model choices, each documented here because no datasheet gives them:
+
+* **Coupling.** Each flexion actuator drives its finger's proximal joint; the medial and
+  distal joints follow through stiff equality constraints in the proportional map of
+  ``FINGER_COUPLING`` / ``THUMB_COUPLING``; the little finger follows the ring finger.
+* **Strength.** Each finger is an MX-class servo (stall torque ``SERVO_STALL_TORQUE_NM``
+  = 2.5 N m) reeling a tendon; the transmission and tendon friction are lumped into
+  ``FLEXION_TRANSMISSION`` = 0.6, so the flexion coordinate sees at most 1.5 N m. With the
+  coupling's lever arms that is about 12 N at a fingertip pad of a half-closed finger
+  (see :func:`World.stall_pad_force`), inside the 10-15 N the real RH8D gives. A position
+  actuator saturates at this force range (the servo's current limit) after
+  ``STALL_ERROR_RAD`` of position error, so the grip force follows from how far the target
+  overshoots the contact (DESIGN.md B3).
+* **Arm.** The hand's base body has a free joint welded to a mocap body, the arm flange:
+  :meth:`World.set_flange_pose` moves the mocap body and the weld pulls the hand along
+  with real velocities, so friction carries the object. The hand's own links are gravity
+  compensated (the arm and the servos hold them); objects are not.
+* **Contacts.** Elliptic cones, impedance ratio 10, Newton solver, 10 noslip iterations,
+  implicitfast, 2 ms steps, condim 4, solref 0.005 1, solimp 0.95 0.99 0.001, object
+  friction priority and joint armature on the light finger links (DESIGN.md B3).
+* **Pads.** An 11 mm x 2 mm disc on each pad frame, its outer face 2 mm out along the
+  pad normal (+x), so it protrudes 1 mm beyond the distal capsule; a site marks the pad
+  frame. :meth:`World.pad_forces` sums every contact on the distal link and its pad,
+  which is what the FTS3 in the fingertip feels.
+* **Person.** A person acts on the object with a force: a constant push
+  (:meth:`World.person_push`) or a force-limited spring that holds it at a point
+  (:meth:`World.person_hold`), which is how a handover takes an object from below.
+* **Added mass.** :meth:`World.add_mass` raises the object's mass at run time (coins
+  falling into the cup) and scales its inertia with it.
+
+Frames: world z is up, the table top is at ``TABLE_TOP_Z``; quaternions are (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from rh8d import description as desc
+from rh8d.virtual.objects import ObjectSpec, get
+
+FloatArray = NDArray[np.float64]
+
+TIMESTEP_S = 0.002
+TABLE_TOP_Z = 0.0
+TABLE_HALF_SIZE = (0.6, 0.6, 0.025)
+#: The box of experiment 2 (centre and half-extents, metres), standing on the table.
+BOX_CENTER = (0.0, 0.30, 0.05)
+BOX_HALF_SIZE = (0.08, 0.08, 0.05)
+#: Where :meth:`World.reset` puts the object when no position is given.
+DEFAULT_OBJECT_XY = (0.0, 0.0)
+#: The flange pose the hand starts at: 30 cm above the table, clear of the object.
+DEFAULT_FLANGE_POS = (0.0, -0.25, 0.35)
+DEFAULT_FLANGE_QUAT = (1.0, 0.0, 0.0, 0.0)
+
+SERVO_STALL_TORQUE_NM = 2.5
+FLEXION_TRANSMISSION = 0.6
+#: Position error at which a servo reaches its current limit (like an MX P gain of ~32).
+STALL_ERROR_RAD = 0.15
+#: Servo damping as a fraction of critical damping of the coupled finger.
+DAMPING_RATIO = 0.7
+FINGER_ARMATURE = 5e-4
+WRIST_ARMATURE = 5e-3
+HAND_GEOM_FRICTION = 1.0
+TORSIONAL_FRICTION_M = 0.005
+
+_SOLREF = "0.005 1"
+_SOLIMP = "0.95 0.99 0.001"
+_EQ_SOLREF = "0.004 1"
+_PERSON_STIFFNESS = 300.0  # N/m
+_PERSON_DAMPING = 20.0  # N s/m
+
+#: The joint each actuator drives, in bus order (desc.ACTUATORS).
+ACTUATED_JOINTS: tuple[str, ...] = (
+    "wrist_rotation",
+    "wrist_adduction",
+    "wrist_flexion",
+    "thumb_adduction",
+    "thumb_proximal",
+    "index_proximal",
+    "middle_proximal",
+    "ring_proximal",
+)
+
+
+class WorldError(ValueError):
+    """A bad argument to the world (shape, non-finite value, unknown name)."""
+
+
+def quat_from_rpy(rpy: Sequence[float]) -> FloatArray:
+    """URDF roll-pitch-yaw (fixed axes x, y, z) as a (w, x, y, z) quaternion."""
+    roll, pitch, yaw = (0.5 * float(a) for a in rpy)
+    qx = np.array([math.cos(roll), math.sin(roll), 0.0, 0.0])
+    qy = np.array([math.cos(pitch), 0.0, math.sin(pitch), 0.0])
+    qz = np.array([math.cos(yaw), 0.0, 0.0, math.sin(yaw)])
+    out = np.zeros(4)
+    tmp = np.zeros(4)
+    mujoco.mju_mulQuat(tmp, qz, qy)
+    mujoco.mju_mulQuat(out, tmp, qx)
+    return out
+
+
+def _vec(values: Sequence[float] | FloatArray) -> str:
+    return " ".join(f"{float(v):.10g}" for v in values)
+
+
+def _link_mass(link: str) -> float:
+    """The description's placeholder mass of one link of the joint tree."""
+    m = desc.LINK_MASS
+    if link.endswith("_pad"):
+        return m["pad"]
+    if link.endswith("_tip"):
+        return m["distal"]
+    if link.startswith("thumb_"):
+        key = {"thumb_base": "thumb_base", "thumb_proximal_link": "thumb_proximal",
+               "thumb_middle_link": "thumb_medial"}[link]
+        return m[key]
+    if link.endswith("_proximal_link"):
+        return m["finger_proximal"]
+    if link.endswith("_middle_link"):
+        return m["finger_medial"]
+    return m[link]
+
+
+class _HandBuilder:
+    """Writes the hand's bodies, equality constraints and actuators as MJCF text."""
+
+    def __init__(self, side: desc.Side) -> None:
+        self.tree = desc.joint_tree(side)
+        self.by_parent: dict[str, list[desc.JointSpec]] = {}
+        for joint in self.tree:
+            self.by_parent.setdefault(joint.parent, []).append(joint)
+
+    def body(self, link: str, indent: str) -> str:
+        lines = [self.geoms(link, indent)]
+        for joint in self.by_parent.get(link, []):
+            pos, quat = _vec(joint.xyz), _vec(quat_from_rpy(joint.rpy))
+            lines.append(f'{indent}<body name="{joint.child}" pos="{pos}" quat="{quat}" '
+                         f'gravcomp="1">')
+            if joint.axis is not None:
+                armature = WRIST_ARMATURE if joint.name.startswith("wrist") else FINGER_ARMATURE
+                lines.append(f'{indent}  <joint name="{joint.name}" axis="{_vec(joint.axis)}" '
+                             f'range="{joint.lower:.10g} {joint.upper:.10g}" '
+                             f'armature="{armature:g}" damping="0.002"/>')
+            lines.append(self.body(joint.child, indent + "  "))
+            lines.append(f"{indent}</body>")
+        return "\n".join(line for line in lines if line)
+
+    def geoms(self, link: str, indent: str) -> str:
+        """Collision shapes of one link (capsules of the phalanx radius; pad disc; palm box)."""
+        mass = _link_mass(link) if link != "base" else 0.05
+        r = desc.PHALANX_RADIUS
+        hand = f'class="hand" mass="{mass:g}"'
+        children = self.by_parent.get(link, [])
+        if link == "base":
+            return f'{indent}<geom {hand} type="cylinder" size="0.03 0.01" pos="0 0 -0.01"/>'
+        if link == "forearm":
+            return (f'{indent}<geom {hand} type="capsule" size="0.035" '
+                    f'fromto="0 0 0.03 0 0 0.14"/>')
+        if link == "palm_axis":
+            return f'{indent}<geom class="ghost" mass="{mass:g}" type="sphere" size="0.015"/>'
+        if link == "palm":
+            return f'{indent}<geom {hand} type="box" {_palm_box(self.tree)}/>'
+        if link.endswith("_pad"):
+            half = desc.PAD_THICKNESS / 2
+            return (f'{indent}<geom {hand} name="{link}" type="cylinder" '
+                    f'size="{desc.PAD_DIAMETER / 2:g} {half:g}" pos="{half:g} 0 0" '
+                    f'quat="{_vec(quat_from_rpy((0, math.pi / 2, 0)))}"/>\n'
+                    f'{indent}<site name="{link}" size="0.002"/>')
+        if link.endswith("_tip"):
+            end = (0.0, -(desc.DISTAL_REACH - r), 0.0)
+        else:
+            end = next(j for j in children if j.axis is not None).xyz
+        return (f'{indent}<geom {hand} type="capsule" size="{r:g}" '
+                f'fromto="0 0 0 {_vec(end)}"/>')
+
+    def equalities(self) -> str:
+        """Medial and distal joints follow the proximal one; the little finger follows ring."""
+        lines = []
+        for finger in desc.FINGERS:
+            coupling = desc.THUMB_COUPLING if finger == "thumb" else desc.FINGER_COUPLING
+            for part, coef in zip(("medial", "distal"), coupling[1:], strict=True):
+                lines.append(self._follow(f"{finger}_{part}", f"{finger}_proximal", coef))
+        lines.append(self._follow("little_proximal", "ring_proximal", 1.0))
+        return "\n".join(lines)
+
+    @staticmethod
+    def _follow(joint: str, leader: str, coef: float) -> str:
+        return (f'    <joint joint1="{joint}" joint2="{leader}" polycoef="0 {coef:.10g} 0 0 0" '
+                f'solref="{_EQ_SOLREF}" solimp="{_SOLIMP}"/>')
+
+    def actuators(self) -> str:
+        lines = []
+        for name, joint in zip(desc.ACTUATORS, ACTUATED_JOINTS, strict=True):
+            rng = desc.ACTUATOR_RANGES[name]
+            tau = stall_torque(name)
+            kp = tau / STALL_ERROR_RAD
+            kv = 2.0 * DAMPING_RATIO * math.sqrt(kp * _coordinate_inertia(name))
+            lines.append(f'    <position name="{name}" joint="{joint}" kp="{kp:.6g}" '
+                         f'kv="{kv:.6g}" ctrlrange="{rng.lower:.10g} {rng.upper:.10g}" '
+                         f'forcerange="{-tau:.6g} {tau:.6g}"/>')
+        return "\n".join(lines)
+
+
+def stall_torque(actuator: str) -> float:
+    """The largest torque (N m) an actuator gives at its coordinate: the current limit."""
+    if actuator.endswith("_flexion") and not actuator.startswith("wrist"):
+        return SERVO_STALL_TORQUE_NM * FLEXION_TRANSMISSION
+    return SERVO_STALL_TORQUE_NM
+
+
+def _coordinate_inertia(actuator: str) -> float:
+    """Armature the actuator's coordinate carries, through the coupling (sets the damping)."""
+    if actuator.startswith("wrist"):
+        return WRIST_ARMATURE
+    if actuator == "thumb_adduction":
+        return FINGER_ARMATURE
+    coupling = desc.THUMB_COUPLING if actuator == "thumb_flexion" else desc.FINGER_COUPLING
+    fingers = 2 if actuator == "ring_little_flexion" else 1
+    return FINGER_ARMATURE * fingers * sum(c * c for c in coupling)
+
+
+def _palm_box(tree: Sequence[desc.JointSpec]) -> str:
+    """A palm box spanning the finger and thumb bases, its face flush with the finger roots."""
+    roots = np.array([j.xyz for j in tree if j.parent == "palm"])
+    r = desc.PHALANX_RADIUS
+    lo = np.array([roots[:, 0].max(), 0.0, roots[:, 2].min() - r / 2])
+    hi = np.array([lo[0] + 0.025, roots[:, 1].max() - r, roots[:, 2].max() + r / 2])
+    return f'pos="{_vec((lo + hi) / 2)}" size="{_vec((hi - lo) / 2)}"'
+
+
+def _object_geom(spec: ObjectSpec) -> str:
+    fric = f"{spec.friction:g} {TORSIONAL_FRICTION_M:g} 0.0001"
+    return (f'<geom name="{spec.name}" class="object" type="{spec.shape}" '
+            f'size="{_vec(spec.size)}" mass="{spec.mass_kg:g}" friction="{fric}"/>')
+
+
+def build_mjcf(spec: ObjectSpec, side: desc.Side = "right") -> str:
+    """The whole world as MJCF text: options, table, box, object, arm flange and hand."""
+    hand = _HandBuilder(side)
+    table_pos = (0.0, 0.0, TABLE_TOP_Z - TABLE_HALF_SIZE[2])
+    z = TABLE_TOP_Z + spec.half_height
+    return f"""<mujoco model="rh8d_world">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{TIMESTEP_S}" integrator="implicitfast" cone="elliptic" impratio="10"
+          noslip_iterations="10" solver="Newton" iterations="50" tolerance="1e-8"/>
+  <default>
+    <geom solref="{_SOLREF}" solimp="{_SOLIMP}"/>
+    <default class="hand">
+      <geom contype="2" conaffinity="1" condim="4" friction="{HAND_GEOM_FRICTION:g} 0.005 0.0001"/>
+    </default>
+    <default class="ghost"><geom contype="0" conaffinity="0"/></default>
+    <default class="object"><geom contype="1" conaffinity="3" condim="4" priority="1"/></default>
+    <default class="static"><geom contype="1" conaffinity="3" condim="3" friction="0.6"/></default>
+  </default>
+  <worldbody>
+    <geom name="table" class="static" type="box" pos="{_vec(table_pos)}"
+          size="{_vec(TABLE_HALF_SIZE)}"/>
+    <geom name="box" class="static" type="box" pos="{_vec(BOX_CENTER)}"
+          size="{_vec(BOX_HALF_SIZE)}"/>
+    <body name="object" pos="{_vec((*DEFAULT_OBJECT_XY, z))}">
+      <freejoint name="object"/>
+      {_object_geom(spec)}
+    </body>
+    <body name="flange" mocap="true" pos="{_vec(DEFAULT_FLANGE_POS)}"
+          quat="{_vec(DEFAULT_FLANGE_QUAT)}"/>
+    <body name="base" pos="{_vec(DEFAULT_FLANGE_POS)}" quat="{_vec(DEFAULT_FLANGE_QUAT)}"
+          gravcomp="1">
+      <freejoint name="arm"/>
+{hand.body("base", "      ")}
+    </body>
+  </worldbody>
+  <equality>
+    <weld body1="flange" body2="base" relpose="0 0 0 1 0 0 0" solref="{_EQ_SOLREF}"
+          solimp="{_SOLIMP}"/>
+{hand.equalities()}
+  </equality>
+  <actuator>
+{hand.actuators()}
+  </actuator>
+</mujoco>
+"""
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A rigid pose in the world: position (3,) m and quaternion (w, x, y, z)."""
+
+    pos: FloatArray
+    quat: FloatArray
+
+    @property
+    def rotation(self) -> FloatArray:
+        """The 3x3 world-from-body rotation."""
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, self.quat)
+        return mat.reshape(3, 3)
+
+
+def _as_array(values: Sequence[float] | FloatArray, shape: tuple[int, ...],
+              what: str) -> FloatArray:
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.shape != shape:
+        raise WorldError(f"{what} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise WorldError(f"{what} must be finite, got {arr}")
+    return arr
+
+
+def _unit_quat(quat: Sequence[float] | FloatArray) -> FloatArray:
+    q = _as_array(quat, (4,), "quaternion")
+    norm = float(np.linalg.norm(q))
+    if norm < 1e-9:
+        raise WorldError("quaternion must not be zero")
+    return q / norm
+
+
+class World:
+    """The RH8D on an arm flange over a table with one catalog object, stepped by the caller.
+
+    All quantities are SI: actuator coordinates in radians (a flexion actuator's coordinate
+    is its proximal joint's angle), torques in N m, forces in N, time in seconds.
+    """
+
+    def __init__(self, obj: str | ObjectSpec = "bottle", *, side: desc.Side = "right") -> None:
+        self.side: desc.Side = side
+        self.spec: ObjectSpec = get(obj) if isinstance(obj, str) else obj
+        self._build()
+
+    # -- building and resetting -------------------------------------------------------------
+
+    def _build(self) -> None:
+        self.model = mujoco.MjModel.from_xml_string(build_mjcf(self.spec, self.side))
+        self.data = mujoco.MjData(self.model)
+        self._scratch = mujoco.MjData(self.model)
+        m = self.model
+        jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in ACTUATED_JOINTS]
+        self._qadr = np.array([m.jnt_qposadr[j] for j in jid])
+        self._vadr = np.array([m.jnt_dofadr[j] for j in jid])
+        self._ctrl_lo = m.actuator_ctrlrange[:, 0].copy()
+        self._ctrl_hi = m.actuator_ctrlrange[:, 1].copy()
+        self._object_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
+        self._base_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
+        self._mocap = int(m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
+                                                             "flange")])
+        self._pad_sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{f}_pad")
+                           for f in desc.FINGERS]
+        # Every geom of a distal link or its pad counts towards that finger's sensor.
+        self._geom_finger = np.full(m.ngeom, -1)
+        for i, finger in enumerate(desc.FINGERS):
+            for link in (f"{finger}_tip", f"{finger}_pad"):
+                body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, link)
+                self._geom_finger[m.geom_bodyid == body] = i
+        arm = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "arm")
+        obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object")
+        self._arm_qadr = int(m.jnt_qposadr[arm])
+        self._arm_vadr = int(m.jnt_dofadr[arm])
+        self._obj_qadr = int(m.jnt_qposadr[obj])
+        self._obj_vadr = int(m.jnt_dofadr[obj])
+        self._push = np.zeros(3)
+        self._hold: tuple[FloatArray, float] | None = None
+        mujoco.mj_forward(m, self.data)
+
+    def reset(
+        self,
+        obj: str | ObjectSpec | None = None,
+        *,
+        position: Sequence[float] | None = None,
+        yaw: float = 0.0,
+        mass_kg: float | None = None,
+        friction: float | None = None,
+        flange_pos: Sequence[float] = DEFAULT_FLANGE_POS,
+        flange_quat: Sequence[float] = DEFAULT_FLANGE_QUAT,
+        q8: Sequence[float] | None = None,
+    ) -> None:
+        """Start over: the object (default: the current one) upright on the table.
+
+        ``position`` is the object's centre (default: over ``DEFAULT_OBJECT_XY``, resting on
+        the table); the hand at the flange pose, its joints at ``q8`` (default: open, wrist
+        centred) and holding there.
+        """
+        spec = self.spec if obj is None else get(obj) if isinstance(obj, str) else obj
+        spec = spec.with_(mass_kg=mass_kg, friction=friction)
+        if spec != self.spec:
+            self.spec = spec
+            self._build()
+        else:
+            mujoco.mj_resetData(self.model, self.data)
+            self._push = np.zeros(3)
+            self._hold = None
+        pos = (np.array([*DEFAULT_OBJECT_XY, TABLE_TOP_Z + spec.half_height]) if position is None
+               else _as_array(position, (3,), "object position"))
+        d = self.data
+        d.qpos[self._obj_qadr:self._obj_qadr + 3] = pos
+        d.qpos[self._obj_qadr + 3:self._obj_qadr + 7] = quat_from_rpy((0.0, 0.0, yaw))
+        self.set_flange_pose(flange_pos, flange_quat)
+        d.qpos[self._arm_qadr:self._arm_qadr + 3] = d.mocap_pos[self._mocap]
+        d.qpos[self._arm_qadr + 3:self._arm_qadr + 7] = d.mocap_quat[self._mocap]
+        q = np.zeros(8) if q8 is None else _as_array(q8, (8,), "q8")
+        self.set_actuator_targets(q)
+        self._set_hand_joints(np.clip(q, self._ctrl_lo, self._ctrl_hi))
+        mujoco.mj_forward(self.model, d)
+
+    def _set_hand_joints(self, q8: FloatArray) -> None:
+        """Put the hand's joints at a posture, coupled phalanges included."""
+        m, d = self.model, self.data
+        d.qpos[self._qadr] = q8
+        for finger in desc.FINGERS:
+            coupling = desc.THUMB_COUPLING if finger == "thumb" else desc.FINGER_COUPLING
+            leader = "ring" if finger == "little" else finger
+            angle = d.qpos[m.jnt_qposadr[m.joint(f"{leader}_proximal").id]]
+            for part, coef in zip(("proximal", "medial", "distal"), coupling, strict=True):
+                d.qpos[m.jnt_qposadr[m.joint(f"{finger}_{part}").id]] = coef * angle
+
+    # -- stepping and commands --------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated time in seconds since the last reset."""
+        return float(self.data.time)
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` steps of ``TIMESTEP_S``."""
+        if self._hold is None:
+            self._apply_person_force()
+            mujoco.mj_step(self.model, self.data, nstep=n)
+            return
+        for _ in range(n):
+            self._apply_person_force()
+            mujoco.mj_step(self.model, self.data)
+
+    def set_actuator_targets(self, q8: Sequence[float] | FloatArray) -> None:
+        """Position targets of the eight actuators in radians (clipped to their ranges)."""
+        q = _as_array(q8, (8,), "q8")
+        self.data.ctrl[:] = np.clip(q, self._ctrl_lo, self._ctrl_hi)
+
+    def actuator_targets(self) -> FloatArray:
+        return np.array(self.data.ctrl)
+
+    def actuator_positions(self) -> FloatArray:
+        """The eight actuator coordinates, radians."""
+        return np.array(self.data.qpos[self._qadr])
+
+    def actuator_velocities(self) -> FloatArray:
+        """Their speeds, rad/s."""
+        return np.array(self.data.qvel[self._vadr])
+
+    def actuator_forces(self) -> FloatArray:
+        """The torque each actuator applies now, N m (its current is proportional to it)."""
+        return np.array(self.data.actuator_force)
+
+    def actuator_force_limits(self) -> FloatArray:
+        """Each actuator's stall torque, N m."""
+        return np.array(self.model.actuator_forcerange[:, 1])
+
+    def actuator_ranges(self) -> tuple[FloatArray, FloatArray]:
+        """Lower and upper bounds of the actuator coordinates, radians."""
+        return self._ctrl_lo.copy(), self._ctrl_hi.copy()
+
+    # -- the arm flange and the hand's pose -------------------------------------------------
+
+    def set_flange_pose(self, pos: Sequence[float] | FloatArray,
+                        quat: Sequence[float] | FloatArray) -> None:
+        """Command the arm flange (the hand's base) to a world pose; the hand follows."""
+        self.data.mocap_pos[self._mocap] = _as_array(pos, (3,), "flange position")
+        self.data.mocap_quat[self._mocap] = _unit_quat(quat)
+
+    def flange_target(self) -> Pose:
+        """The commanded flange pose."""
+        return Pose(np.array(self.data.mocap_pos[self._mocap]),
+                    np.array(self.data.mocap_quat[self._mocap]))
+
+    def flange_pose(self) -> Pose:
+        """Where the hand's base actually is."""
+        return Pose(np.array(self.data.xpos[self._base_body]),
+                    np.array(self.data.xquat[self._base_body]))
+
+    def hand_orientation(self) -> FloatArray:
+        """World-from-hand-base rotation (3, 3): what the controller's ArmPose reads."""
+        return np.array(self.data.xmat[self._base_body]).reshape(3, 3)
+
+    def pad_frames(self) -> tuple[FloatArray, FloatArray]:
+        """Pad (sensor) frames in the world: positions (5, 3) m and rotations (5, 3, 3)."""
+        d = self.data
+        return (np.array(d.site_xpos[self._pad_sites]),
+                np.array(d.site_xmat[self._pad_sites]).reshape(5, 3, 3))
+
+    def pad_frames_at(self, q8: Sequence[float] | FloatArray, frame: str = "base",
+                      ) -> tuple[FloatArray, FloatArray]:
+        """Pad frames of the model at a posture, relative to the hand base (or the world).
+
+        Computed on a scratch copy; the running simulation is untouched. This is how an arm
+        script finds the flange pose that puts the pads around an object.
+        """
+        q = np.clip(_as_array(q8, (8,), "q8"), self._ctrl_lo, self._ctrl_hi)
+        live = self.data
+        self._scratch.qpos[:] = live.qpos
+        self._scratch.mocap_pos[:] = live.mocap_pos
+        self._scratch.mocap_quat[:] = live.mocap_quat
+        self.data = self._scratch
+        try:
+            self._set_hand_joints(q)
+            mujoco.mj_kinematics(self.model, self._scratch)
+            pos, rot = self.pad_frames()
+            base_pos = np.array(self._scratch.xpos[self._base_body])
+            base_rot = np.array(self._scratch.xmat[self._base_body]).reshape(3, 3)
+        finally:
+            self.data = live
+        if frame == "world":
+            return pos, rot
+        if frame != "base":
+            raise WorldError(f"frame must be 'base' or 'world', got {frame!r}")
+        return (pos - base_pos) @ base_rot, np.einsum("ji,fjk->fik", base_rot, rot)
+
+    # -- the object, the person and the sensors ---------------------------------------------
+
+    def _check_object(self, name: str) -> None:
+        if name != self.spec.name:
+            raise WorldError(f"no object {name!r} in this world (it holds {self.spec.name!r})")
+
+    def object_pose(self, name: str | None = None) -> Pose:
+        """The object's world pose."""
+        if name is not None:
+            self._check_object(name)
+        return Pose(np.array(self.data.xpos[self._object_body]),
+                    np.array(self.data.xquat[self._object_body]))
+
+    def object_velocity(self) -> FloatArray:
+        """The object's linear velocity in the world, m/s."""
+        return np.array(self.data.qvel[self._obj_vadr:self._obj_vadr + 3])
+
+    def object_mass(self) -> float:
+        return float(self.model.body_mass[self._object_body])
+
+    def add_mass(self, name: str, kg: float) -> None:
+        """Add ``kg`` to the object at run time (a coin falls into the cup), inertia scaled."""
+        self._check_object(name)
+        if not math.isfinite(kg) or self.object_mass() + kg <= 0:
+            raise WorldError(f"cannot add {kg} kg to {self.object_mass()} kg")
+        m = self.model
+        scale = (self.object_mass() + kg) / self.object_mass()
+        m.body_mass[self._object_body] *= scale
+        m.body_inertia[self._object_body] *= scale
+        self._scratch.qpos[:] = self.model.qpos0
+        mujoco.mj_setConst(m, self._scratch)
+
+    def person_push(self, force_n: Sequence[float] | FloatArray) -> None:
+        """A person pushes the object with a constant world force, N (zeros to stop)."""
+        self._push = _as_array(force_n, (3,), "push force")
+        self._hold = None
+
+    def person_hold(self, target: Sequence[float] | FloatArray, max_force_n: float = 8.0) -> None:
+        """A person's hand holds the object near ``target`` (world, m) with limited strength.
+
+        A spring-damper towards the target that also carries the object's weight, its force
+        capped at ``max_force_n``; raising the target above the object pushes it up from
+        below, the way a person takes an object out of a hand.
+        """
+        if not (math.isfinite(max_force_n) and max_force_n > 0):
+            raise WorldError(f"max_force_n must be positive, got {max_force_n}")
+        self._hold = (_as_array(target, (3,), "hold target"), float(max_force_n))
+        self._push = np.zeros(3)
+
+    def person_let_go(self) -> None:
+        """The person stops touching the object."""
+        self._hold = None
+        self._push = np.zeros(3)
+
+    def person_force(self) -> FloatArray:
+        """The force the person applies now, N (world)."""
+        return np.array(self.data.xfrc_applied[self._object_body, :3])
+
+    def _apply_person_force(self) -> None:
+        force = self._push
+        if self._hold is not None:
+            target, cap = self._hold
+            d = self.data
+            pos = d.qpos[self._obj_qadr:self._obj_qadr + 3]
+            vel = d.qvel[self._obj_vadr:self._obj_vadr + 3]
+            weight = -self.object_mass() * self.model.opt.gravity
+            force = weight + _PERSON_STIFFNESS * (target - pos) - _PERSON_DAMPING * vel
+            norm = float(np.linalg.norm(force))
+            if norm > cap:
+                force = force * (cap / norm)
+        self.data.xfrc_applied[self._object_body, :3] = force
+
+    def pad_forces(self) -> FloatArray:
+        """The contact force on each pad (5, 3) N, in its pad frame (x = outward normal).
+
+        Sums the contact forces the world exerts on the distal link and pad of each finger,
+        so pressing on a pad gives a negative x; tangential forces are y and z. The ring and
+        little fingers report too.
+        """
+        m, d = self.model, self.data
+        out = np.zeros((5, 3))
+        wrench = np.zeros(6)
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            f1, f2 = self._geom_finger[contact.geom1], self._geom_finger[contact.geom2]
+            if f1 < 0 and f2 < 0:
+                continue
+            mujoco.mj_contactForce(m, d, i, wrench)
+            # The contact frame's rows are its axes; the force acts on geom2 along +normal.
+            on_geom2 = contact.frame.reshape(3, 3).T @ wrench[:3]
+            if f2 >= 0:
+                out[f2] += on_geom2
+            if f1 >= 0:
+                out[f1] -= on_geom2
+        rot = d.site_xmat[self._pad_sites].reshape(5, 3, 3)
+        in_pads: FloatArray = np.einsum("fji,fj->fi", rot, out)
+        return in_pads
+
+    def stall_pad_force(self, finger: str = "index", closure: float = 0.5) -> float:
+        """Pad-normal force (N) a finger's stalled actuator presses at a closure fraction.
+
+        Virtual work through the coupling: the flexion coordinate's torque equals the pad
+        force times the pad normal's lever, d(pad position)/d(coordinate) . normal.
+        """
+        idx = desc.FINGERS.index(finger)
+        actuator = desc.FLEXION_ACTUATOR[finger]
+        k = desc.ACTUATORS.index(actuator)
+        q = np.zeros(8)
+        q[k] = self._ctrl_lo[k] + closure * (self._ctrl_hi[k] - self._ctrl_lo[k])
+        eps = 1e-6
+        q2 = q.copy()
+        q2[k] += eps
+        p1, rot = self.pad_frames_at(q)
+        p2, _ = self.pad_frames_at(q2)
+        lever = float(np.dot((p2[idx] - p1[idx]) / eps, rot[idx][:, 0]))
+        return stall_torque(actuator) / lever
