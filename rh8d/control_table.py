@@ -1,0 +1,186 @@
+# The RH8D's actuator and main-board registers as typed data, and planning of block reads.
+"""Registers are frozen values; a read of several registers is planned as one contiguous block.
+
+Addresses and sizes are from DESIGN.md B1 (the vendor's drivers, MX-style layout).
+Multi-byte registers are little-endian and must be written in one write: a split write
+loses the low byte, which is why :meth:`Block.pack` builds whole blocks.
+"""
+
+from __future__ import annotations
+
+import operator
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Literal
+
+Access = Literal["r", "rw"]
+
+#: What a scan reads at address 0 to tell the main board from a servo.
+MAIN_BOARD_MODEL_NUMBER = 405
+#: *Assumption*, not confirmed on hardware: the actuators' model number (0x0168). The vendor
+#: firmware reports its own value; treat this as the emulator's default, not as a check.
+ACTUATOR_MODEL_NUMBER = 0x0168
+
+
+@dataclass(frozen=True)
+class Register:
+    """One register: where it lives, how it is encoded, and what a raw count means.
+
+    ``scale`` converts a raw count to ``unit`` (value = raw * scale); ``limits`` narrow the
+    range :func:`encode` accepts below what the size and signedness allow.
+    """
+
+    name: str
+    address: int
+    size: Literal[1, 2, 4]
+    signed: bool = False
+    access: Access = "rw"
+    unit: str = "count"
+    scale: float = 1.0
+    doc: str = ""
+    limits: tuple[int, int] | None = None
+
+    @property
+    def end(self) -> int:
+        """The address just past this register."""
+        return self.address + self.size
+
+    @property
+    def range(self) -> tuple[int, int]:
+        """The raw values :func:`encode` accepts, inclusive."""
+        if self.limits is not None:
+            return self.limits
+        bits = 8 * self.size
+        return (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) if self.signed else (0, (1 << bits) - 1)
+
+
+def decode(register: Register, raw: bytes) -> int:
+    """The raw value of ``register`` from its bytes (little-endian)."""
+    if len(raw) != register.size:
+        raise ValueError(f"{register.name} is {register.size} bytes, got {len(raw)}")
+    return int.from_bytes(raw, "little", signed=register.signed)
+
+
+def encode(register: Register, value: int) -> bytes:
+    """The bytes that write raw ``value`` to ``register``; refuses values out of its range."""
+    try:
+        value = operator.index(value)
+    except TypeError:
+        raise TypeError(f"{register.name} takes an integer, got {value!r}") from None
+    low, high = register.range
+    if not low <= value <= high:
+        raise ValueError(f"{register.name} value {value} out of range {low}..{high}")
+    return value.to_bytes(register.size, "little", signed=register.signed)
+
+
+def _table(*registers: Register) -> Mapping[str, Register]:
+    return MappingProxyType({register.name: register for register in registers})
+
+
+#: Actuator registers by name (DESIGN.md B1).
+ACTUATOR: Mapping[str, Register] = _table(
+    Register("model_number", 0, 2, access="r"),
+    Register("firmware_version", 2, 1, access="r"),
+    Register("id", 3, 1, limits=(0, 252), doc="EEPROM; takes effect at once"),
+    Register("shutdown", 18, 1, doc="faults that cut torque: 4 overheat, 32 overload (default 36)"),
+    Register("torque_enable", 24, 1, limits=(0, 1), doc="writing a goal position also enables it"),
+    Register("d_gain", 26, 1, doc="write D, I, P together: 3 bytes from 26"),
+    Register("i_gain", 27, 1),
+    Register("p_gain", 28, 1),
+    Register("goal_position", 30, 2, unit="tick", limits=(0, 4095)),
+    Register("goal_speed", 32, 2, limits=(0, 1023), doc="0 means maximum speed"),
+    Register("torque_limit", 34, 2, limits=(0, 1023)),
+    Register("present_position", 36, 2, access="r", unit="tick"),
+    Register("present_speed", 38, 2, signed=True, access="r"),
+    Register("present_temperature", 43, 1, access="r", unit="degC"),
+    Register("moving", 46, 1, access="r", doc="1 while moving toward the goal"),
+    Register("hardware_error", 47, 1, doc="fault bits; write 0 to clear"),
+    Register("overload_threshold", 66, 1),
+    Register("overload_value", 67, 1, access="r"),
+    Register(
+        "present_current",
+        68,
+        2,
+        signed=True,
+        access="r",
+        unit="A",
+        scale=1e-3,
+        doc="raw count is mA",
+    ),
+    Register("current_limit", 71, 2, unit="A", scale=1e-3, doc="raw count is mA"),
+)
+
+#: Main-board registers by name (DESIGN.md B1).
+MAIN_BOARD: Mapping[str, Register] = _table(
+    Register("model_number", 0, 2, access="r", doc=f"{MAIN_BOARD_MODEL_NUMBER} on the RH8D"),
+    Register("firmware_version", 2, 1, access="r"),
+    Register("id", 3, 1, limits=(0, 252)),
+    Register("palm_ir_distance", 94, 2, access="r"),
+    Register("capacitive_1", 98, 2, access="r"),
+    Register("capacitive_2", 100, 2, access="r"),
+)
+
+
+@dataclass(frozen=True)
+class Block:
+    """A contiguous span ``[address, address + length)`` covering ``registers``."""
+
+    address: int
+    length: int
+    registers: tuple[Register, ...]
+
+    def extract(self, data: bytes) -> dict[str, int]:
+        """Each register's raw value from the bytes read for this block."""
+        if len(data) != self.length:
+            raise ValueError(f"block at {self.address} is {self.length} bytes, got {len(data)}")
+        return {
+            r.name: decode(r, data[r.address - self.address : r.end - self.address])
+            for r in self.registers
+        }
+
+    def pack(self, values: Mapping[str, int]) -> bytes:
+        """The bytes of one write of this block; it must be exactly tiled by writable registers.
+
+        A gap would overwrite bytes nobody asked to change, so it is refused.
+        """
+        if set(values) != {r.name for r in self.registers}:
+            raise ValueError(f"values for {sorted(values)} do not match the block's registers")
+        data = bytearray()
+        for register in sorted(self.registers, key=lambda r: r.address):
+            if register.access != "rw":
+                raise ValueError(f"{register.name} is read-only")
+            if register.address != self.address + len(data):
+                raise ValueError(f"{register.name} does not follow on at {len(data)} bytes")
+            data += encode(register, values[register.name])
+        return bytes(data)
+
+
+def plan_block(registers: Iterable[Register]) -> Block:
+    """The smallest contiguous block covering ``registers`` (one READ or SYNC_READ)."""
+    unique = tuple({r.name: r for r in registers}.values())
+    if not unique:
+        raise ValueError("no registers to plan a block for")
+    address = min(r.address for r in unique)
+    return Block(address, max(r.end for r in unique) - address, unique)
+
+
+#: The vendor driver's state read: 40 bytes from goal position to present current.
+ACTUATOR_STATE_BLOCK = plan_block(
+    ACTUATOR[name]
+    for name in (
+        "goal_position",
+        "goal_speed",
+        "torque_limit",
+        "present_position",
+        "present_speed",
+        "present_temperature",
+        "moving",
+        "hardware_error",
+        "overload_threshold",
+        "overload_value",
+        "present_current",
+    )
+)
+#: The vendor driver's command write: goal position and speed, 4 bytes from 30.
+ACTUATOR_GOAL_BLOCK = plan_block((ACTUATOR["goal_position"], ACTUATOR["goal_speed"]))

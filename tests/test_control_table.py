@@ -1,0 +1,147 @@
+# Tests of the register tables: encode/decode round trips and bounds, block planning and packing.
+from __future__ import annotations
+
+from collections.abc import Mapping
+from itertools import pairwise
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from rh8d import control_table as ct
+from rh8d.control_table import ACTUATOR, MAIN_BOARD, Register
+
+ALL_REGISTERS = [*ACTUATOR.values(), *MAIN_BOARD.values()]
+
+
+def test_tables_match_the_design_notes() -> None:
+    layout = {name: (r.address, r.size) for name, r in ACTUATOR.items()}
+    assert layout == {
+        "model_number": (0, 2),
+        "firmware_version": (2, 1),
+        "id": (3, 1),
+        "shutdown": (18, 1),
+        "torque_enable": (24, 1),
+        "d_gain": (26, 1),
+        "i_gain": (27, 1),
+        "p_gain": (28, 1),
+        "goal_position": (30, 2),
+        "goal_speed": (32, 2),
+        "torque_limit": (34, 2),
+        "present_position": (36, 2),
+        "present_speed": (38, 2),
+        "present_temperature": (43, 1),
+        "moving": (46, 1),
+        "hardware_error": (47, 1),
+        "overload_threshold": (66, 1),
+        "overload_value": (67, 1),
+        "present_current": (68, 2),
+        "current_limit": (71, 2),
+    }
+    assert {name: (r.address, r.size) for name, r in MAIN_BOARD.items()} == {
+        "model_number": (0, 2),
+        "firmware_version": (2, 1),
+        "id": (3, 1),
+        "palm_ir_distance": (94, 2),
+        "capacitive_1": (98, 2),
+        "capacitive_2": (100, 2),
+    }
+    assert ACTUATOR["present_speed"].signed and ACTUATOR["present_current"].signed
+    assert ACTUATOR["present_position"].access == "r"
+    assert ACTUATOR["hardware_error"].access == "rw"
+    assert ct.MAIN_BOARD_MODEL_NUMBER == 405
+
+
+@pytest.mark.parametrize("table", [ACTUATOR, MAIN_BOARD])
+def test_registers_do_not_overlap(table: Mapping[str, Register]) -> None:
+    ordered = sorted(table.values(), key=lambda r: r.address)
+    for first, second in pairwise(ordered):
+        assert first.end <= second.address, (first.name, second.name)
+
+
+def test_vendor_blocks() -> None:
+    assert (ct.ACTUATOR_STATE_BLOCK.address, ct.ACTUATOR_STATE_BLOCK.length) == (30, 40)
+    assert (ct.ACTUATOR_GOAL_BLOCK.address, ct.ACTUATOR_GOAL_BLOCK.length) == (30, 4)
+
+
+def value_for(register: Register) -> st.SearchStrategy[int]:
+    low, high = register.range
+    return st.integers(low, high)
+
+
+@given(st.sampled_from(ALL_REGISTERS).flatmap(lambda r: st.tuples(st.just(r), value_for(r))))
+def test_encode_decode_round_trip(item: tuple[Register, int]) -> None:
+    register, value = item
+    raw = ct.encode(register, value)
+    assert len(raw) == register.size
+    assert ct.decode(register, raw) == value
+
+
+@given(st.sampled_from(ALL_REGISTERS), st.integers(1, 1 << 40))
+def test_encode_refuses_out_of_range(register: Register, excess: int) -> None:
+    low, high = register.range
+    for bad in (high + excess, low - excess):
+        with pytest.raises(ValueError, match=register.name):
+            ct.encode(register, bad)
+
+
+def test_limits_and_signedness() -> None:
+    assert ACTUATOR["goal_position"].range == (0, 4095)
+    assert ACTUATOR["present_speed"].range == (-32768, 32767)
+    assert ct.encode(ACTUATOR["present_current"], -2) == b"\xfe\xff"
+    assert ct.decode(ACTUATOR["present_current"], b"\xfe\xff") == -2
+    assert ct.decode(ACTUATOR["present_position"], b"\xfe\xff") == 0xFFFE
+    assert ct.encode(ACTUATOR["goal_position"], 0x0102) == b"\x02\x01"
+    with pytest.raises(ValueError, match="goal_position value 4096"):
+        ct.encode(ACTUATOR["goal_position"], 4096)
+    with pytest.raises(TypeError, match="goal_speed"):
+        ct.encode(ACTUATOR["goal_speed"], 1.5)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="moving is 1 bytes, got 2"):
+        ct.decode(ACTUATOR["moving"], b"\x00\x00")
+
+
+register_sets = st.lists(st.sampled_from(list(ACTUATOR.values())), min_size=1, max_size=8)
+
+
+@given(register_sets, st.data())
+def test_block_covers_exactly_the_span_and_extracts_values(
+    registers: list[Register], data: st.DataObject
+) -> None:
+    block = ct.plan_block(registers)
+    assert block.address == min(r.address for r in registers)
+    assert block.address + block.length == max(r.end for r in registers)
+    memory = bytearray(data.draw(st.binary(min_size=80, max_size=80)))
+    values = {r.name: data.draw(value_for(r)) for r in registers}
+    for register in registers:
+        memory[register.address : register.end] = ct.encode(register, values[register.name])
+    assert block.extract(bytes(memory[block.address : block.address + block.length])) == values
+
+
+def test_extract_refuses_a_short_read() -> None:
+    with pytest.raises(ValueError, match="40 bytes, got 39"):
+        ct.ACTUATOR_STATE_BLOCK.extract(bytes(39))
+
+
+def test_plan_block_refuses_nothing() -> None:
+    with pytest.raises(ValueError, match="no registers"):
+        ct.plan_block([])
+
+
+@given(value_for(ACTUATOR["goal_position"]), value_for(ACTUATOR["goal_speed"]))
+def test_pack_builds_one_write_that_extract_reads_back(position: int, speed: int) -> None:
+    block = ct.ACTUATOR_GOAL_BLOCK
+    values = {"goal_position": position, "goal_speed": speed}
+    data = block.pack(values)
+    assert len(data) == block.length
+    assert block.extract(data) == values
+
+
+def test_pack_refuses_gaps_read_only_and_missing_values() -> None:
+    gappy = ct.plan_block([ACTUATOR["goal_position"], ACTUATOR["torque_limit"]])
+    with pytest.raises(ValueError, match="torque_limit does not follow on"):
+        gappy.pack({"goal_position": 1, "torque_limit": 2})
+    read_only = ct.plan_block([ACTUATOR["present_position"]])
+    with pytest.raises(ValueError, match="present_position is read-only"):
+        read_only.pack({"present_position": 1})
+    with pytest.raises(ValueError, match="do not match"):
+        ct.ACTUATOR_GOAL_BLOCK.pack({"goal_position": 1})
