@@ -48,6 +48,8 @@ from rh8d import description as desc
 from rh8d.virtual.objects import ObjectSpec, get
 
 FloatArray = NDArray[np.float64]
+#: Any numeric vector the API accepts: a sequence or an array.
+Vec = Sequence[float] | NDArray[np.float64]
 
 TIMESTEP_S = 0.002
 TABLE_TOP_Z = 0.0
@@ -108,7 +110,7 @@ def quat_from_rpy(rpy: Sequence[float]) -> FloatArray:
     return out
 
 
-def _vec(values: Sequence[float] | FloatArray) -> str:
+def _vec(values: Vec) -> str:
     return " ".join(f"{float(v):.10g}" for v in values)
 
 
@@ -305,7 +307,7 @@ class Pose:
         return mat.reshape(3, 3)
 
 
-def _as_array(values: Sequence[float] | FloatArray, shape: tuple[int, ...],
+def _as_array(values: Vec, shape: tuple[int, ...],
               what: str) -> FloatArray:
     arr = np.asarray(values, dtype=np.float64)
     if arr.shape != shape:
@@ -315,7 +317,7 @@ def _as_array(values: Sequence[float] | FloatArray, shape: tuple[int, ...],
     return arr
 
 
-def _unit_quat(quat: Sequence[float] | FloatArray) -> FloatArray:
+def _unit_quat(quat: Vec) -> FloatArray:
     q = _as_array(quat, (4,), "quaternion")
     norm = float(np.linalg.norm(q))
     if norm < 1e-9:
@@ -373,13 +375,13 @@ class World:
         self,
         obj: str | ObjectSpec | None = None,
         *,
-        position: Sequence[float] | None = None,
+        position: Vec | None = None,
         yaw: float = 0.0,
         mass_kg: float | None = None,
         friction: float | None = None,
-        flange_pos: Sequence[float] = DEFAULT_FLANGE_POS,
-        flange_quat: Sequence[float] = DEFAULT_FLANGE_QUAT,
-        q8: Sequence[float] | None = None,
+        flange_pos: Vec = DEFAULT_FLANGE_POS,
+        flange_quat: Vec = DEFAULT_FLANGE_QUAT,
+        q8: Vec | None = None,
     ) -> None:
         """Start over: the object (default: the current one) upright on the table.
 
@@ -437,7 +439,7 @@ class World:
             self._apply_person_force()
             mujoco.mj_step(self.model, self.data)
 
-    def set_actuator_targets(self, q8: Sequence[float] | FloatArray) -> None:
+    def set_actuator_targets(self, q8: Vec) -> None:
         """Position targets of the eight actuators in radians (clipped to their ranges)."""
         q = _as_array(q8, (8,), "q8")
         self.data.ctrl[:] = np.clip(q, self._ctrl_lo, self._ctrl_hi)
@@ -467,8 +469,8 @@ class World:
 
     # -- the arm flange and the hand's pose -------------------------------------------------
 
-    def set_flange_pose(self, pos: Sequence[float] | FloatArray,
-                        quat: Sequence[float] | FloatArray) -> None:
+    def set_flange_pose(self, pos: Vec,
+                        quat: Vec) -> None:
         """Command the arm flange (the hand's base) to a world pose; the hand follows."""
         self.data.mocap_pos[self._mocap] = _as_array(pos, (3,), "flange position")
         self.data.mocap_quat[self._mocap] = _unit_quat(quat)
@@ -493,7 +495,7 @@ class World:
         return (np.array(d.site_xpos[self._pad_sites]),
                 np.array(d.site_xmat[self._pad_sites]).reshape(5, 3, 3))
 
-    def pad_frames_at(self, q8: Sequence[float] | FloatArray, frame: str = "base",
+    def pad_frames_at(self, q8: Vec, frame: str = "base",
                       ) -> tuple[FloatArray, FloatArray]:
         """Pad frames of the model at a posture, relative to the hand base (or the world).
 
@@ -519,6 +521,21 @@ class World:
         if frame != "base":
             raise WorldError(f"frame must be 'base' or 'world', got {frame!r}")
         return (pos - base_pos) @ base_rot, np.einsum("ji,fjk->fik", base_rot, rot)
+
+    def flange_position_for(self, q8: Vec,
+                            target: Vec,
+                            rotation: FloatArray, fingers: Sequence[int] = (0, 1, 2),
+                            ) -> FloatArray:
+        """The flange position that puts the centroid of ``fingers``' pads at ``target``.
+
+        For the hand at posture ``q8`` with world-from-base ``rotation``: how an arm script
+        places an open hand around an object before closing it.
+        """
+        rot = _as_array(rotation, (3, 3), "rotation")
+        pads, _ = self.pad_frames_at(q8)
+        centre = pads[list(fingers)].mean(axis=0)
+        out: FloatArray = _as_array(target, (3,), "target") - rot @ centre
+        return out
 
     # -- the object, the person and the sensors ---------------------------------------------
 
@@ -552,12 +569,12 @@ class World:
         self._scratch.qpos[:] = self.model.qpos0
         mujoco.mj_setConst(m, self._scratch)
 
-    def person_push(self, force_n: Sequence[float] | FloatArray) -> None:
+    def person_push(self, force_n: Vec) -> None:
         """A person pushes the object with a constant world force, N (zeros to stop)."""
         self._push = _as_array(force_n, (3,), "push force")
         self._hold = None
 
-    def person_hold(self, target: Sequence[float] | FloatArray, max_force_n: float = 8.0) -> None:
+    def person_hold(self, target: Vec, max_force_n: float = 8.0) -> None:
         """A person's hand holds the object near ``target`` (world, m) with limited strength.
 
         A spring-damper towards the target that also carries the object's weight, its force

@@ -1,0 +1,228 @@
+# Physics sanity of the virtual hand's MuJoCo world: resting, holding, slipping, forces, geometry.
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rh8d import description as desc
+from rh8d.virtual import objects
+from rh8d.virtual.world import TABLE_TOP_Z, TIMESTEP_S, World, WorldError
+from synergy.kinematics import fingertip_frames
+
+#: A top grasp: fingers along world +x, palm facing down (base y up).
+TOP_GRASP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+OPEN = np.array([0, 0, 0, 0.78, 0.0, 0.2, 0.2, 0.0])
+#: Tripod posture where thumb, index and middle pads just span the 6 cm bottle.
+CONTACT = np.array([0, 0, 0, 0.78, 0.2, 0.5, 0.5, 0.0])
+FIRM = np.array([0, 0, 0, 0.78, 0.35, 0.65, 0.65, 0.0])
+
+
+def _quat(rot: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, rot.flatten())
+    return quat
+
+
+def _steps(seconds: float) -> int:
+    return round(seconds / TIMESTEP_S)
+
+
+def _grasp(world: World, squeeze: np.ndarray) -> np.ndarray:
+    """Place the open hand around the top of the object, close to ``squeeze``; the flange."""
+    top = TABLE_TOP_Z + 2 * world.spec.half_height
+    flange = world.flange_position_for(CONTACT, (0.0, 0.0, top - 0.035), TOP_GRASP)
+    world.reset(flange_pos=flange, flange_quat=_quat(TOP_GRASP), q8=OPEN)
+    world.step(_steps(0.5))
+    for i in range(1, 101):
+        world.set_actuator_targets(OPEN + (squeeze - OPEN) * i / 100)
+        world.step(_steps(0.004))
+    world.step(_steps(1.0))
+    return flange
+
+
+def _lift(world: World, flange: np.ndarray, height: float) -> None:
+    quat = _quat(TOP_GRASP)
+    for i in range(1, 501):
+        world.set_flange_pose(flange + np.array([0.0, 0.0, height * i / 500]), quat)
+        world.step(_steps(0.002))
+    world.step(_steps(1.0))
+
+
+def _in_hand(world: World) -> np.ndarray:
+    """The object's position in the hand-base frame."""
+    base = world.flange_pose()
+    return base.rotation.T @ (world.object_pose().pos - base.pos)
+
+
+def _force_on_object(world: World) -> np.ndarray:
+    """Sum of the pads' contact forces on the object, world frame (pads feel the opposite)."""
+    _, rot = world.pad_frames()
+    total: np.ndarray = -np.einsum("fij,fj->i", rot, world.pad_forces())
+    return total
+
+
+@pytest.mark.parametrize("name", sorted(objects.CATALOG))
+def test_object_resting_on_table_stays_put(name: str) -> None:
+    world = World(name)
+    start = world.object_pose()
+    world.step(_steps(2.0))
+    end = world.object_pose()
+    assert np.linalg.norm(end.pos - start.pos) < 5e-4
+    assert abs(float(np.dot(end.quat, start.quat))) > 0.9999
+    assert np.linalg.norm(world.object_velocity()) < 1e-3
+    assert np.all(world.pad_forces() == 0.0)
+
+
+@pytest.mark.slow
+def test_firm_tripod_grasp_holds_the_bottle_without_creep() -> None:
+    world = World("bottle")
+    assert world.object_mass() == pytest.approx(0.380)
+    flange = _grasp(world, FIRM)
+    z0 = world.object_pose().pos[2]
+    _lift(world, flange, 0.10)
+    assert world.object_pose().pos[2] - z0 > 0.09
+    before = _in_hand(world)
+    world.step(_steps(30.0))
+    assert np.linalg.norm(_in_hand(world) - before) < 1e-3
+    # Only the pads touch the lifted object, so their forces carry exactly its weight.
+    weight = world.object_mass() * world.model.opt.gravity
+    np.testing.assert_allclose(_force_on_object(world), -weight, atol=0.05)
+    normal = -world.pad_forces()[:3, 0]
+    assert np.all(normal > 0.5)
+    # A coin's worth more: the pads carry the new weight too.
+    world.add_mass("bottle", objects.COIN_MASS_KG * 10)
+    world.step(_steps(1.0))
+    assert world.object_mass() == pytest.approx(0.430)
+    weight = world.object_mass() * world.model.opt.gravity
+    np.testing.assert_allclose(_force_on_object(world), -weight, atol=0.05)
+
+
+@pytest.mark.slow
+def test_loose_grasp_lets_the_bottle_slip() -> None:
+    world = World("bottle")
+    flange = _grasp(world, CONTACT)
+    z0 = world.object_pose().pos[2]
+    _lift(world, flange, 0.10)
+    assert world.object_pose().pos[2] - z0 < 0.05
+
+
+def test_actuators_reach_targets_and_coupled_pads_match_the_kinematics() -> None:
+    world = World("cotton_ball")
+    lo, hi = world.actuator_ranges()
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q = lo + rng.random(8) * (hi - lo)
+        world.set_actuator_targets(q)
+        world.step(_steps(1.5))
+        np.testing.assert_allclose(world.actuator_positions(), q, atol=0.01)
+        assert np.all(np.abs(world.actuator_velocities()) < 0.05)
+        pos, rot = world.pad_frames()
+        base = world.flange_pose()
+        fk_pos, fk_rot = fingertip_frames(world.actuator_positions(), frame="base")
+        np.testing.assert_allclose((pos - base.pos) @ base.rotation, fk_pos, atol=1e-3)
+        np.testing.assert_allclose(np.einsum("ji,fjk->fik", base.rotation, rot), fk_rot,
+                                   atol=0.02)
+
+
+_WORLD = World("cotton_ball")
+_LEFT_WORLD = World("cotton_ball", side="left")
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.floats(0.0, 1.0), min_size=8, max_size=8),
+       st.sampled_from(["right", "left"]))
+def test_model_pad_frames_match_forward_kinematics(
+    fractions: list[float], side: desc.Side
+) -> None:
+    world = _WORLD if side == "right" else _LEFT_WORLD
+    lo, hi = world.actuator_ranges()
+    q = lo + np.array(fractions) * (hi - lo)
+    pos, rot = world.pad_frames_at(q)
+    fk_pos, fk_rot = fingertip_frames(q, side=side, frame="base")
+    np.testing.assert_allclose(pos, fk_pos, atol=1e-6)
+    np.testing.assert_allclose(rot, fk_rot, atol=1e-6)
+
+
+def test_stall_force_at_a_pad_is_that_of_the_real_hand() -> None:
+    for finger in ("thumb", "index", "middle"):
+        assert 10.0 <= _WORLD.stall_pad_force(finger, 0.5) <= 16.0
+
+
+def test_person_pushes_and_holds_the_object() -> None:
+    world = World("foam_brick")
+    z0 = world.object_pose().pos[2]
+    world.person_hold(world.object_pose().pos + np.array([0.0, 0.0, 0.05]), max_force_n=2.0)
+    world.step(_steps(2.0))
+    assert world.object_pose().pos[2] - z0 == pytest.approx(0.05, abs=0.005)
+    assert np.linalg.norm(world.person_force()) <= 2.0 + 1e-9
+    world.person_let_go()
+    world.step(_steps(1.0))
+    assert world.object_pose().pos[2] == pytest.approx(z0, abs=1e-3)
+    world.person_push((0.0, 0.0, 0.5 * world.object_mass() * 9.81))
+    world.step(_steps(1.0))
+    assert world.object_pose().pos[2] == pytest.approx(z0, abs=1e-3)  # half its weight: stays
+    world.person_push((0.0, 0.0, 2.0 * world.object_mass() * 9.81))
+    world.step(_steps(0.2))
+    assert world.object_pose().pos[2] - z0 > 0.1  # twice its weight: rises at about g
+
+
+def test_the_arm_flange_carries_the_hand_to_commanded_poses() -> None:
+    world = World("cotton_ball")
+    rot = TOP_GRASP
+    world.set_flange_pose((0.1, -0.2, 0.4), _quat(rot))
+    world.step(_steps(1.0))
+    pose = world.flange_pose()
+    np.testing.assert_allclose(pose.pos, (0.1, -0.2, 0.4), atol=1e-3)
+    np.testing.assert_allclose(world.hand_orientation(), rot, atol=1e-3)
+    np.testing.assert_allclose(world.flange_target().pos, (0.1, -0.2, 0.4))
+
+
+def test_reset_changes_object_mass_and_friction() -> None:
+    world = World("bottle")
+    world.reset("chips_can", mass_kg=0.3, friction=0.9, position=(0.1, 0.0, 0.2))
+    assert world.spec.name == "chips_can"
+    assert world.object_mass() == pytest.approx(0.3)
+    geom = world.model.geom("chips_can")
+    assert geom.friction[0] == pytest.approx(0.9)
+    np.testing.assert_allclose(world.object_pose("chips_can").pos, (0.1, 0.0, 0.2))
+    world.step(_steps(1.0))  # it falls onto the table and stands there
+    assert world.object_pose().pos[2] == pytest.approx(TABLE_TOP_Z + 0.125, abs=1e-3)
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda w: w.set_actuator_targets([0.0] * 7), "shape"),
+        (lambda w: w.set_actuator_targets([np.nan] * 8), "finite"),
+        (lambda w: w.set_flange_pose((0, 0, 0), (0, 0, 0, 0)), "zero"),
+        (lambda w: w.object_pose("apple"), "no object"),
+        (lambda w: w.add_mass("cotton_ball", -1.0), "cannot add"),
+        (lambda w: w.person_hold((0, 0, 0), max_force_n=0.0), "positive"),
+        (lambda w: w.pad_frames_at(np.zeros(8), frame="palm"), "frame"),
+    ],
+)
+def test_bad_input_is_a_typed_error_and_changes_nothing(call: object, message: str) -> None:
+    world = World("cotton_ball")
+    before = (world.actuator_targets(), world.object_mass(), world.flange_target().quat)
+    with pytest.raises(WorldError, match=message):
+        call(world)  # type: ignore[operator]
+    np.testing.assert_array_equal(world.actuator_targets(), before[0])
+    assert world.object_mass() == before[1]
+    np.testing.assert_array_equal(world.flange_target().quat, before[2])
+
+
+def test_unknown_catalog_object_is_named_in_the_error() -> None:
+    with pytest.raises(KeyError, match="catalog has"):
+        World("piano")
+
+
+def test_targets_beyond_the_range_are_clipped() -> None:
+    world = World("cotton_ball")
+    lo, hi = world.actuator_ranges()
+    world.set_actuator_targets(hi + 1.0)
+    np.testing.assert_array_equal(world.actuator_targets(), hi)
+    world.set_actuator_targets(lo - 1.0)
+    np.testing.assert_array_equal(world.actuator_targets(), lo)
