@@ -112,18 +112,22 @@ def _right_tree() -> tuple[JointSpec, ...]:
 
 
 _WRIST = ("wrist_rotation", "wrist_adduction", "wrist_flexion")
-_LEFT_THUMB_ADDUCTION_RPY = (0.60093862, -0.59510795, -2.8183247)
 
 
 def _mirror(joint: JointSpec) -> JointSpec:
-    """Left hand: negate z of the origin and roll and pitch of every joint below the palm."""
+    """Left hand: reflect every joint below the wrist through the palm's z = 0 plane.
+
+    Reflecting a frame and re-flipping its z axis negates the origin's z and the roll and
+    pitch, and keeps the yaw, the axis and the sense of every joint, so a left posture is the
+    exact mirror image of the same right posture. The published left thumb-adduction rpy
+    (0.60093862, -0.59510795, -2.8183247) about +z is this frame turned half a turn about y
+    (and 0.6 degrees off); used with the right hand's child origins it misplaces the thumb
+    by about 36 mm, so it is not used.
+    """
     if joint.name in _WRIST:
         return joint
     x, y, z = joint.xyz
     roll, pitch, yaw = joint.rpy
-    if joint.name == "thumb_adduction":
-        return JointSpec(joint.name, joint.parent, joint.child, (x, y, -z),
-                         _LEFT_THUMB_ADDUCTION_RPY, _Z, joint.lower, joint.upper)
     return JointSpec(joint.name, joint.parent, joint.child, (x, y, -z), (-roll, -pitch, yaw),
                      joint.axis, joint.lower, joint.upper)
 

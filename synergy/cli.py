@@ -1,0 +1,109 @@
+# The `synergy` command: generate-data, train, evaluate.
+"""``synergy generate-data | train | evaluate``; errors in the user's files exit with 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from synergy.dataset import DatasetError, GraspSet
+from synergy.decoder import ModelError, PostureDecoder
+from synergy.evaluate import evaluate, format_table, save_plots
+from synergy.grasps import generate
+
+
+def _generate(args: argparse.Namespace) -> int:
+    q, types, sizes = generate(args.per_type, seed=args.seed, side=args.side)
+    source = (f"synergy generate-data --per-type {args.per_type} --seed {args.seed} "
+              f"--side {args.side}")
+    data = GraspSet(q, types, sizes, side=args.side, source=source)
+    data.save(args.out)
+    print(f"wrote {len(data)} grasps ({args.per_type} per type) to {args.out}; "
+          f"sha256 {data.sha256()}")
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    try:
+        from synergy.export import export
+        from synergy.train import TrainConfig, train
+    except ImportError as exc:
+        print(f"error: synergy train needs the train extra (pip install 'rh8d-sdk[train]'): "
+              f"{exc}", file=sys.stderr)
+        return 2
+    data = GraspSet.load(args.data)
+    config = TrainConfig(
+        epochs=args.epochs, batch_size=args.batch_size, learning_rate=args.lr,
+        kl_weight=args.kl_weight, holdout=args.holdout, seed=args.seed,
+        size_range_m=tuple(args.size_range) if args.size_range else None,
+    )
+    model = train(data, config, progress=None if args.quiet else sys.stderr)
+    export(model, args.out)
+    lo, hi = model.size_range_m
+    print(model.report.text())
+    print(f"valid sizes {lo * 1000:.0f}..{hi * 1000:.0f} mm; wrote {args.out}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    decoder = PostureDecoder.load(args.model)
+    results = evaluate(decoder, points=args.points, prior_draws=args.prior_draws,
+                       seed=args.seed)
+    lo, hi = decoder.size_range
+    print(f"{decoder.source}: sizes {lo * 1000:.0f}..{hi * 1000:.0f} mm, {args.points} points")
+    print(format_table(results))
+    for path in save_plots(results, args.out_dir):
+        print(f"wrote {path}")
+    return 0 if all(r.meets_targets for r in results) or not args.check else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="synergy", description="RH8D grasp synergies: "
+                                     "grasp data, cVAE training and decoder evaluation.")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    gen = commands.add_parser("generate-data", help="write a synthetic labelled grasp set")
+    gen.add_argument("out", help="output .npz file")
+    gen.add_argument("--per-type", type=int, default=3000, help="grasps per type (3000)")
+    gen.add_argument("--seed", type=int, default=0)
+    gen.add_argument("--side", choices=("right", "left"), default="right")
+    gen.set_defaults(handler=_generate)
+
+    tr = commands.add_parser("train", help="train the cVAE and export its decoder to ONNX")
+    tr.add_argument("data", help="grasp set .npz (see synergy.dataset for the schema)")
+    tr.add_argument("--out", default="synergy_decoder.onnx", help="output ONNX file")
+    tr.add_argument("--epochs", type=int, default=200)
+    tr.add_argument("--batch-size", type=int, default=128)
+    tr.add_argument("--lr", type=float, default=3e-3, help="Adam learning rate")
+    tr.add_argument("--kl-weight", type=float, default=1e-3, help="weight of the KL term")
+    tr.add_argument("--holdout", type=float, default=0.1, help="held-out fraction")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--size-range", type=float, nargs=2, metavar=("LO", "HI"),
+                    help="valid grasp sizes in metres (default: what every type covers)")
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.set_defaults(handler=_train)
+
+    ev = commands.add_parser("evaluate", help="size error and smoothness table, plots")
+    ev.add_argument("model", nargs="?", default=None, help="ONNX file (default: shipped)")
+    ev.add_argument("--out-dir", default=".", help="where to write the PNG plots")
+    ev.add_argument("--points", type=int, default=221, help="sizes in the sweep")
+    ev.add_argument("--prior-draws", type=int, default=8, help="latent draws from the prior")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--check", action="store_true", help="exit 1 if a target is missed")
+    ev.set_defaults(handler=_evaluate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        result: int = args.handler(args)
+    except (DatasetError, ModelError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return result
+
+
+if __name__ == "__main__":
+    sys.exit(main())

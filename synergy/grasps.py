@@ -1,0 +1,151 @@
+# Labelled synthetic grasps: tripod, pinch and lateral tripod families with human-like variation.
+"""The grasp generator: what makes a posture a tripod, a pinch or a lateral tripod.
+
+Every grasp type is a smooth one-parameter family: a closure ``c`` runs from 0 (hand open,
+widest thumb-index opening) to the point where the thumb and index pads come closest.
+Flexion actuators are given as fractions of their range (thumb flexion 0..0.8 rad, finger
+flexion 0..1.57 rad); thumb adduction in radians (+0.785 = full opposition).
+
+Rules (nominal family, before variation):
+
+- **tripod** (thumb, index, middle): thumb fully opposed, adduction 0.785 -> 0.685;
+  thumb flexion 0 -> 0.5 and index flexion 0 -> 0.6 of range; the middle finger closes
+  with the index (index angle + 0.05 rad) so its pad sits beside the index pad; ring and
+  little curl along with the middle (middle angle + 0.10 rad).
+- **pinch** (thumb, index): thumb adduction 0.785 -> 0.735; thumb 0 -> 0.55 and index
+  0 -> 0.6 of range; middle, ring and little stay open (0.05 rad, relaxed).
+- **lateral tripod** (thumb, index, middle): the thumb swings toward the side of the index
+  as the hand closes (adduction 0.785 -> 0.335), thumb 0 -> 0.4 and index 0 -> 0.7 of
+  range; the middle finger curls deeper than the index (index angle + 0.35 c rad) and
+  props the object from the side; ring and little are curled out of the way
+  (0.9 + 0.4 c rad).
+
+Each family is used only where its grasp size falls monotonically with ``c``. A sample
+draws a target size uniformly, inverts the nominal family for ``c``, then adds the
+variation a person's teleoperation would have: thumb adduction +-0.03 rad, independent
++-4 % on thumb and index closure, +-0.04..0.05 rad on middle and ring/little, +-0.03 rad
+on wrist adduction and flexion (normal, standard deviations), clipped to the actuator
+ranges. The label is the grasp size the perturbed posture actually has, by forward
+kinematics; the wrist rotation is 0 (it is not part of a posture).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rh8d.description import ACTUATOR_RANGES, POSTURE_ACTUATORS, Side
+from synergy.kinematics import grasp_size
+
+FloatArray = NDArray[np.float64]
+
+GRASP_TYPES: tuple[str, ...] = ("tripod", "pinch", "lateral_tripod")
+
+_THUMB_MAX = ACTUATOR_RANGES["thumb_flexion"].upper
+_FINGER_MAX = ACTUATOR_RANGES["index_flexion"].upper
+_LOWER = np.array([ACTUATOR_RANGES[n].lower for n in POSTURE_ACTUATORS])
+_UPPER = np.array([ACTUATOR_RANGES[n].upper for n in POSTURE_ACTUATORS])
+
+
+#: Columns of the variation array ``e`` (N, 7); columns 0 and 1 are the wrist angles.
+_THUMB_ADDUCTION, _THUMB_CLOSURE, _INDEX_CLOSURE, _MIDDLE, _RING = 2, 3, 4, 5, 6
+
+
+def _tripod(c: FloatArray, e: FloatArray) -> FloatArray:
+    index = 0.6 * c * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX
+    middle = index + 0.05 + e[:, _MIDDLE]
+    return np.stack([
+        0.785 - 0.10 * c + e[:, _THUMB_ADDUCTION],
+        0.5 * c * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
+        index,
+        middle,
+        middle + 0.10 + e[:, _RING],
+    ], axis=-1)
+
+
+def _pinch(c: FloatArray, e: FloatArray) -> FloatArray:
+    return np.stack([
+        0.785 - 0.05 * c + e[:, _THUMB_ADDUCTION],
+        0.55 * c * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
+        0.6 * c * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX,
+        0.05 + e[:, _MIDDLE],
+        0.05 + e[:, _RING],
+    ], axis=-1)
+
+
+def _lateral_tripod(c: FloatArray, e: FloatArray) -> FloatArray:
+    index = 0.7 * c * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX
+    return np.stack([
+        0.785 - 0.45 * c + e[:, _THUMB_ADDUCTION],
+        0.4 * c * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
+        index,
+        index + 0.35 * c + e[:, _MIDDLE],
+        0.9 + 0.4 * c + e[:, _RING],
+    ], axis=-1)
+
+
+_FAMILIES: dict[str, Callable[[FloatArray, FloatArray], FloatArray]] = {
+    "tripod": _tripod,
+    "pinch": _pinch,
+    "lateral_tripod": _lateral_tripod,
+}
+#: Standard deviations of the variation: wrist adduction, wrist flexion (rad), thumb
+#: adduction (rad), thumb and index closure (relative), middle and ring/little (rad).
+_NOISE_SD = np.array([0.03, 0.03, 0.03, 0.04, 0.04, 0.04, 0.05])
+
+
+def family(grasp_type: str, closure: FloatArray, noise: FloatArray | None = None) -> FloatArray:
+    """Postures (N, 7) in POSTURE_ACTUATORS order for closures ``c`` in [0, 1]."""
+    if grasp_type not in _FAMILIES:
+        raise ValueError(f"unknown grasp type {grasp_type!r}; expected one of {GRASP_TYPES}")
+    c = np.asarray(closure, dtype=np.float64)
+    e = np.zeros((c.shape[0], 7)) if noise is None else noise
+    fingers = _FAMILIES[grasp_type](c, e)
+    return clip_posture(np.concatenate([e[:, :2], fingers], axis=-1))
+
+
+def clip_posture(postures: FloatArray) -> FloatArray:
+    """Postures (..., 7) clipped into ACTUATOR_RANGES."""
+    return np.clip(postures, _LOWER, _UPPER)
+
+
+def full_q(postures: FloatArray) -> FloatArray:
+    """The eight actuator positions (wrist rotation 0) of seven-actuator postures."""
+    arr = np.asarray(postures, dtype=np.float64)
+    return np.concatenate([np.zeros((*arr.shape[:-1], 1)), arr], axis=-1)
+
+
+def nominal_curve(
+    grasp_type: str, side: Side = "right", points: int = 2001
+) -> tuple[FloatArray, FloatArray]:
+    """Closures and grasp sizes (m) of the nominal family, cut where the size stops falling."""
+    c = np.linspace(0.0, 1.0, points)
+    sizes = grasp_size(full_q(family(grasp_type, c)), side)
+    falling = np.flatnonzero(np.diff(sizes) >= 0)
+    end = int(falling[0]) + 1 if falling.size else points
+    return c[:end], sizes[:end]
+
+
+def generate(
+    n_per_type: int,
+    *,
+    seed: int = 0,
+    side: Side = "right",
+    min_size_m: float = 0.015,
+) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
+    """``n_per_type`` labelled postures of each grasp type: (postures, type index, size m)."""
+    if n_per_type < 1:
+        raise ValueError(f"n_per_type must be at least 1, got {n_per_type}")
+    rng = np.random.default_rng(seed)
+    postures, types = [], []
+    for k, name in enumerate(GRASP_TYPES):
+        c_curve, s_curve = nominal_curve(name, side)
+        target = rng.uniform(max(min_size_m, s_curve[-1]), s_curve[0], n_per_type)
+        c = np.interp(target, s_curve[::-1], c_curve[::-1])
+        noise = rng.normal(0.0, 1.0, (n_per_type, 7)) * _NOISE_SD
+        postures.append(family(name, c, noise))
+        types.append(np.full(n_per_type, k, dtype=np.int64))
+    q = np.concatenate(postures)
+    return q, np.concatenate(types), grasp_size(full_q(q), side)

@@ -1,0 +1,238 @@
+# Training of the conditional VAE on a grasp set with torch (the `train` extra).
+"""The cVAE of DESIGN.md part C.
+
+Encoder: [posture (7), condition] -> 64 ReLU -> mean and log-variance of a 2-d latent.
+Decoder: [latent (2), condition] -> 64 ReLU -> posture (7). The condition is the one-hot
+grasp type followed by the grasp size. Postures and size are standardised with the
+training rows' mean and deviation; the exporter folds that into the decoder's weights.
+Loss = MSE (standardised postures) + ``kl_weight`` * KL(q(z|x, c) || N(0, I)).
+Training runs on one thread so that the same seed gives the same weights on any machine.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from typing import TextIO
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from torch import nn
+
+from synergy.dataset import GraspSet
+from synergy.grasps import clip_posture, full_q
+from synergy.kinematics import grasp_size
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training settings; the defaults made the shipped model."""
+
+    epochs: int = 200
+    batch_size: int = 128
+    learning_rate: float = 3e-3
+    kl_weight: float = 1e-3
+    holdout: float = 0.1
+    seed: int = 0
+    hidden: int = 64
+    latent: int = 2
+    #: Valid grasp-size range (m); None = where every grasp type has data (its
+    #: ``coverage`` quantiles, intersected over types, rounded inward to a millimetre).
+    size_range_m: tuple[float, float] | None = None
+    coverage: float = 0.02
+
+
+@dataclass(frozen=True)
+class TrainReport:
+    """What the held-out rows say about the trained model."""
+
+    epochs: int
+    train_rows: int
+    holdout_rows: int
+    final_loss: float
+    holdout_rms_rad: float  # reconstruction (posterior mean), all joints
+    holdout_size_error_mean_mm: float  # decode(type, size, latent 0), measured by FK
+    holdout_size_error_max_mm: float
+    seconds: float
+
+    def text(self) -> str:
+        return (
+            f"trained {self.epochs} epochs on {self.train_rows} rows in {self.seconds:.1f} s; "
+            f"held out {self.holdout_rows}: reconstruction RMS {self.holdout_rms_rad:.4f} rad, "
+            f"grasp-size error mean {self.holdout_size_error_mean_mm:.2f} mm, "
+            f"worst {self.holdout_size_error_max_mm:.2f} mm"
+        )
+
+
+@dataclass(frozen=True)
+class TrainedDecoder:
+    """The decoder's weights in original units: inputs [latent, one-hot, size m] -> rad."""
+
+    w1: FloatArray  # (hidden, latent + K + 1)
+    b1: FloatArray
+    w2: FloatArray  # (7, hidden)
+    b2: FloatArray
+    grasp_types: tuple[str, ...]
+    size_range_m: tuple[float, float]
+    side: str
+    data_sha256: str
+    config: TrainConfig
+    report: TrainReport
+
+    def decode(self, latent: FloatArray, onehot: FloatArray, size_m: FloatArray) -> FloatArray:
+        """The decoder in numpy (for checks; the runtime path is ONNX)."""
+        return _forward((self.w1, self.b1, self.w2, self.b2), latent, onehot, size_m)
+
+
+Weights = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+
+
+def _forward(w: Weights, latent: FloatArray, onehot: FloatArray, size_m: FloatArray) -> FloatArray:
+    x = np.concatenate([latent, onehot, size_m[:, None]], axis=1)
+    return np.asarray(np.maximum(x @ w[0].T + w[1], 0.0) @ w[2].T + w[3])
+
+
+class _CVAE(nn.Module):
+    def __init__(self, n_joints: int, n_cond: int, hidden: int, latent: int) -> None:
+        super().__init__()
+        self.latent = latent
+        self.encoder = nn.Sequential(nn.Linear(n_joints + n_cond, hidden), nn.ReLU(),
+                                     nn.Linear(hidden, 2 * latent))
+        self.decoder = nn.Sequential(nn.Linear(latent + n_cond, hidden), nn.ReLU(),
+                                     nn.Linear(hidden, n_joints))
+
+    def encode(self, x: torch.Tensor, c: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        stats = self.encoder(torch.cat([x, c], dim=1))
+        return stats[:, : self.latent], stats[:, self.latent :]
+
+    def decode(self, z: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        out: torch.Tensor = self.decoder(torch.cat([z, c], dim=1))
+        return out
+
+
+class ProgressBar:
+    """A one-line text progress bar (no dependency), redrawn in place."""
+
+    def __init__(self, total: int, stream: TextIO | None = None, width: int = 30) -> None:
+        self.total, self.width, self.stream = total, width, stream
+
+    def update(self, done: int, note: str = "") -> None:
+        if self.stream is None:
+            return
+        filled = self.width * done // self.total
+        bar = "#" * filled + "." * (self.width - filled)
+        self.stream.write(f"\r[{bar}] {done}/{self.total} {note}")
+        if done == self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def size_range(data: GraspSet, coverage: float) -> tuple[float, float]:
+    """The sizes every grasp type covers, rounded inward to whole millimetres."""
+    lows, highs = [], []
+    for k in range(len(data.grasp_types)):
+        sizes = data.size_m[data.grasp_type == k]
+        if sizes.size == 0:
+            raise ValueError(f"no rows of grasp type {data.grasp_types[k]!r}")
+        lows.append(np.quantile(sizes, coverage))
+        highs.append(np.quantile(sizes, 1 - coverage))
+    lo, hi = np.ceil(max(lows) * 1000) / 1000, np.floor(min(highs) * 1000) / 1000
+    if not lo < hi:
+        raise ValueError("the grasp types share no common range of sizes")
+    return float(lo), float(hi)
+
+
+def train(
+    data: GraspSet, config: TrainConfig = TrainConfig(), progress: TextIO | None = sys.stderr
+) -> TrainedDecoder:
+    """Train the cVAE on ``data`` and return its decoder in original units, with a report."""
+    started = time.perf_counter()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _train(data, config, progress, started)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _train(
+    data: GraspSet, config: TrainConfig, progress: TextIO | None, started: float
+) -> TrainedDecoder:
+    n, k = len(data), len(data.grasp_types)
+    n_hold = round(n * config.holdout)
+    if not 0 < n_hold < n:
+        raise ValueError(f"holdout {config.holdout} leaves no training or no held-out rows")
+    order = np.random.default_rng(config.seed).permutation(n)
+    hold, fit = order[:n_hold], order[n_hold:]
+
+    x_mean = data.postures[fit].mean(axis=0)
+    x_std = np.maximum(data.postures[fit].std(axis=0), 1e-3)
+    s_mean, s_std = float(data.size_m[fit].mean()), float(max(data.size_m[fit].std(), 1e-4))
+    onehot = np.eye(k)[data.grasp_type]
+    x = torch.tensor((data.postures - x_mean) / x_std, dtype=torch.float32)
+    c = torch.tensor(np.concatenate([onehot, ((data.size_m - s_mean) / s_std)[:, None]], 1),
+                     dtype=torch.float32)
+
+    torch.manual_seed(config.seed)
+    model = _CVAE(x.shape[1], c.shape[1], config.hidden, config.latent)
+    optimiser = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, config.epochs)
+    generator = torch.Generator().manual_seed(config.seed)
+    fit_t = torch.tensor(fit)
+    bar = ProgressBar(config.epochs, progress)
+    loss_value = float("nan")
+    for epoch in range(config.epochs):
+        model.train()
+        total = 0.0
+        shuffled = fit_t[torch.randperm(len(fit_t), generator=generator)]
+        for start in range(0, len(fit), config.batch_size):
+            batch = shuffled[start : start + config.batch_size]
+            mu, logvar = model.encode(x[batch], c[batch])
+            z = mu + torch.randn(mu.shape, generator=generator) * torch.exp(0.5 * logvar)
+            recon = nn.functional.mse_loss(model.decode(z, c[batch]), x[batch])
+            kl = -0.5 * torch.mean(torch.sum(1 + logvar - mu**2 - logvar.exp(), dim=1))
+            loss = recon + config.kl_weight * kl
+            optimiser.zero_grad()
+            loss.backward()  # type: ignore[no-untyped-call]
+            optimiser.step()
+            total += loss.detach().item() * len(batch)
+        schedule.step()
+        loss_value = total / len(fit)
+        bar.update(epoch + 1, f"loss {loss_value:.5f}")
+
+    weights = _fold(model, x_mean, x_std, s_mean, s_std)
+    model.eval()
+    with torch.no_grad():
+        mu, _ = model.encode(x[hold], c[hold])
+        recon_rad = model.decode(mu, c[hold]).numpy() * x_std + x_mean
+    rms = float(np.sqrt(np.mean((recon_rad - data.postures[hold]) ** 2)))
+    lo, hi = config.size_range_m or size_range(data, config.coverage)
+    inside = hold[(data.size_m[hold] >= lo) & (data.size_m[hold] <= hi)]
+    q = _forward(weights, np.zeros((inside.size, config.latent)), onehot[inside],
+                 data.size_m[inside])
+    err = np.abs(grasp_size(full_q(clip_posture(q)), data.side) - data.size_m[inside]) * 1000
+    report = TrainReport(config.epochs, fit.size, n_hold, loss_value, rms,
+                         float(err.mean()) if err.size else float("nan"),
+                         float(err.max()) if err.size else float("nan"),
+                         time.perf_counter() - started)
+    return TrainedDecoder(*weights, data.grasp_types, (lo, hi), data.side, data.sha256(),
+                          config, report)
+
+
+def _fold(
+    model: _CVAE, x_mean: FloatArray, x_std: FloatArray, s_mean: float, s_std: float
+) -> Weights:
+    """The decoder's weights with the input and output standardisation folded in."""
+    first, last = model.decoder[0], model.decoder[2]
+    assert isinstance(first, nn.Linear) and isinstance(last, nn.Linear)
+    w1 = first.weight.detach().double().numpy().copy()
+    b1 = first.bias.detach().double().numpy().copy()
+    b1 -= w1[:, -1] * s_mean / s_std
+    w1[:, -1] /= s_std
+    w2 = last.weight.detach().double().numpy() * x_std[:, None]
+    b2 = last.bias.detach().double().numpy() * x_std + x_mean
+    return w1, b1, w2, b2
