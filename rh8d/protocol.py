@@ -17,6 +17,7 @@ appear inside a packet; the CRC covers the stuffed packet from the first header 
 from __future__ import annotations
 
 import struct
+from array import array
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum, IntEnum
@@ -135,14 +136,26 @@ def _make_crc_table() -> tuple[int, ...]:
 
 
 _CRC_TABLE = _make_crc_table()
+# Two bytes a step (128 KiB): the CRC is most of the cost of decoding a packet.
+_CRC_TABLE_16 = array(
+    "H",
+    (
+        ((_CRC_TABLE[high] << 8) & 0xFFFF) ^ _CRC_TABLE[(_CRC_TABLE[high] >> 8) ^ low]
+        for high in range(256)
+        for low in range(256)
+    ),
+)
 
 
 def crc16(data: bytes | bytearray | memoryview) -> int:
     """CRC-16 of Protocol 2.0: polynomial 0x8005, initial value 0, not reflected."""
     crc = 0
-    table = _CRC_TABLE
-    for byte in data:
-        crc = ((crc << 8) & 0xFFFF) ^ table[(crc >> 8) ^ byte]
+    table = _CRC_TABLE_16
+    size = len(data)
+    for word in struct.unpack_from(f">{size // 2}H", data):
+        crc = table[crc ^ word]
+    if size & 1:
+        crc = ((crc << 8) & 0xFFFF) ^ _CRC_TABLE[(crc >> 8) ^ data[-1]]
     return crc
 
 
