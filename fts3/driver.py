@@ -1,0 +1,393 @@
+# The FTS3 device driver: a background reader over pyserial, frames out, commands in.
+"""``FTS3`` owns the sensor port. A reader thread feeds the sans-IO parser, so the caller is
+never blocked by the serial line; it only waits when it asks to (``wait_frame``,
+``frames``, a command waiting for its ``#OK``). All shared state sits behind one
+condition variable.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Any
+
+import serial
+
+from fts3.codec import FrameParser, encode_command, encode_set_epoch
+from fts3.errors import CommandError, FTS3Error, FTS3TimeoutError, StaleStreamError
+from fts3.frames import (
+    MIN_PERIOD_MS,
+    CommandName,
+    Event,
+    FloatArray,
+    ForceFrame,
+    Rejected,
+    RejectReason,
+    Reply,
+)
+from fts3.geometry import DEFAULT_SETTINGS, SensorSettings, apply_tare, tare_offsets
+
+_log = logging.getLogger(__name__)
+
+#: Seconds a blocking read waits, which bounds how long close() takes.
+_READ_TIMEOUT_S = 0.05
+#: Frames over which the receive rate is measured.
+_RATE_WINDOW = 50
+#: A board-time step this many periods long or more counts as a gap.
+_GAP_FACTOR = 1.5
+
+
+@dataclass(frozen=True)
+class FTS3Stats:
+    """A snapshot of what the driver has seen since it opened."""
+
+    frames: int
+    rejects: int
+    rejects_by_reason: dict[RejectReason, int]
+    replies: int
+    notices: int
+    dropped: int
+    timestamp_gaps: int
+    missed_frames: int
+    rate_hz: float
+    last_frame_age_s: float | None
+    stale: bool
+    last_reject: Rejected | None
+
+
+class FTS3:
+    """An FTS3 board on a port name, pyserial URL or open serial object (context manager).
+
+    ``stale_after_s``: with no frame for longer than this, ``wait_frame`` and ``frames``
+    raise :class:`StaleStreamError`. ``period_s`` is the board's streaming period, used to
+    count gaps in its timestamps; ``set_period`` keeps it current. A serial object passed
+    in is used as is (its read timeout is set short) and not closed by ``close()``.
+    """
+
+    def __init__(
+        self,
+        port: str | serial.Serial,
+        *,
+        settings: SensorSettings = DEFAULT_SETTINGS,
+        stale_after_s: float = 0.1,
+        baudrate: int = 1_000_000,
+        period_s: float = 0.02,
+        queue_size: int = 1024,
+        command_timeout_s: float = 0.5,
+    ) -> None:
+        if stale_after_s <= 0 or period_s <= 0 or queue_size < 1 or command_timeout_s <= 0:
+            raise ValueError(
+                "stale_after_s, period_s, command_timeout_s and queue_size must be > 0"
+            )
+        self.settings = settings
+        self.stale_after_s = stale_after_s
+        self.command_timeout_s = command_timeout_s
+        self._period_s = period_s
+        self._owns_port = isinstance(port, str)
+        self._serial: Any = _open(port, baudrate) if isinstance(port, str) else port
+        self._serial.timeout = _READ_TIMEOUT_S
+        self._parser = FrameParser(
+            max_abs_n=settings.max_abs_n, max_line_bytes=settings.max_line_bytes
+        )
+        self._cond = threading.Condition()
+        self._command_lock = threading.Lock()
+        self._latest: ForceFrame | None = None
+        self._count = 0
+        self._waited = 0
+        self._queue: collections.deque[ForceFrame] = collections.deque(maxlen=queue_size)
+        self._queue_on = False
+        self._dropped = 0
+        self._replies: collections.deque[Reply] = collections.deque(maxlen=64)
+        self._n_replies = 0
+        self._n_notices = 0
+        self._rejects: collections.Counter[RejectReason] = collections.Counter()
+        self._last_reject: Rejected | None = None
+        self._gaps = 0
+        self._missed = 0
+        self._receipts: collections.deque[float] = collections.deque(maxlen=_RATE_WINDOW)
+        self._tare: FloatArray | None = None
+        self._error: BaseException | None = None
+        self._closed = False
+        self._opened_at = time.monotonic()
+        self._stop = threading.Event()
+        self._reader = threading.Thread(target=self._read_loop, name="fts3-reader", daemon=True)
+        self._reader.start()
+
+    # -- frames ---------------------------------------------------------------------------
+
+    def latest(self) -> ForceFrame | None:
+        """The most recent frame (``frame.age_s()`` says how old), or None before the first."""
+        with self._cond:
+            return self._latest
+
+    def wait_frame(self, timeout: float) -> ForceFrame:
+        """The newest frame not yet returned by this method, waiting for one if needed.
+
+        A slow caller gets the newest frame, not a backlog (use ``frames()`` for every one).
+        """
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while True:
+                stale_at = self._check_stream()
+                if self._count > self._waited:
+                    self._waited = self._count
+                    assert self._latest is not None
+                    return self._latest
+                now = time.monotonic()
+                if now >= deadline:
+                    raise FTS3TimeoutError(f"no new FTS3 frame within {timeout:.3f} s")
+                self._cond.wait(min(deadline, stale_at) - now)
+
+    def frames(self) -> Iterator[ForceFrame]:
+        """Every frame from now on, in order; ends when the driver closes.
+
+        Frames are queued from this call on (up to ``queue_size``); a consumer that falls
+        further behind loses the oldest ones, counted in ``stats.dropped``.
+        """
+        with self._cond:
+            self._queue.clear()
+            self._queue_on = True
+        return self._drain_queue()
+
+    def _drain_queue(self) -> Iterator[ForceFrame]:
+        try:
+            while True:
+                with self._cond:
+                    while not self._queue:
+                        if self._closed:
+                            return
+                        stale_at = self._check_stream()
+                        self._cond.wait(stale_at - time.monotonic())
+                    frame = self._queue.popleft()
+                yield frame
+        finally:
+            with self._cond:
+                self._queue_on = False
+                self._queue.clear()
+
+    def _check_stream(self) -> float:
+        """Raise if the reader failed or the stream is stale; else the time it turns stale."""
+        if self._error is not None:
+            raise FTS3Error(f"the FTS3 reader stopped: {self._error}") from self._error
+        if self._closed:
+            raise FTS3Error("the FTS3 driver is closed")
+        last = self._opened_at if self._latest is None else self._latest.host_time_s
+        now = time.monotonic()
+        if now - last > self.stale_after_s:
+            raise StaleStreamError(
+                f"no FTS3 frame for {now - last:.3f} s (limit {self.stale_after_s:.3f} s)"
+            )
+        return last + self.stale_after_s
+
+    # -- tare -----------------------------------------------------------------------------
+
+    def tare(self, n_frames: int = 25) -> FloatArray:
+        """Software tare: average the next ``n_frames`` raw frames and subtract that from now on."""
+        if n_frames < 1:
+            raise ValueError(f"n_frames must be >= 1, got {n_frames}")
+        with self._cond:
+            self._tare = None
+        timeout = max(self.stale_after_s, 2 * self._period_s)
+        offsets = tare_offsets([self.wait_frame(timeout) for _ in range(n_frames)])
+        with self._cond:
+            self._tare = offsets
+        return offsets
+
+    def clear_tare(self) -> None:
+        with self._cond:
+            self._tare = None
+
+    # -- commands -------------------------------------------------------------------------
+
+    def calibrate(self) -> None:
+        """Tare on the board (all sensors to zero under the present load); drops a software tare."""
+        self._command(encode_command(CommandName.CALIBRATE))
+        self.clear_tare()
+
+    def set_period(self, ms: int) -> None:
+        """Streaming period in whole milliseconds, at least 20 (the board's limit)."""
+        if ms < MIN_PERIOD_MS:
+            raise ValueError(f"the FTS3 period must be at least {MIN_PERIOD_MS} ms, got {ms}")
+        self._command(encode_command(CommandName.SET_PERIOD, ms))
+        self._period_s = ms / 1000.0
+
+    def enable_time(self) -> None:
+        """Board timestamps on every line (needed for gap counting)."""
+        self._command(encode_command(CommandName.ENABLE_TIME))
+
+    def disable_time(self) -> None:
+        self._command(encode_command(CommandName.DISABLE_TIME))
+
+    def set_epoch(self, epoch_s: float) -> None:
+        """Set the board clock so that it reads ``epoch_s`` now."""
+        self._command(encode_set_epoch(epoch_s))
+
+    def pause(self) -> None:
+        """Stop the stream (``wait_frame`` then reports it stale)."""
+        self._command(encode_command(CommandName.PAUSE_DATA))
+
+    def resume(self) -> None:
+        self._command(encode_command(CommandName.RESUME))
+
+    def get_version(self) -> str:
+        """The board's version text (its ``#OK`` reply without the prefix)."""
+        return (
+            self._command(encode_command(CommandName.GET_VERSION)).text.removeprefix("#OK").strip()
+        )
+
+    def _command(self, line: bytes) -> Reply:
+        """Send one command line and wait for the next '#' reply; CommandError unless #OK."""
+        what = line.strip().decode("ascii")
+        with self._command_lock:
+            with self._cond:
+                self._replies.clear()
+            try:
+                self._serial.write(line)
+            except (serial.SerialException, OSError) as error:
+                raise FTS3Error(f"cannot send {what!r}: {error}") from error
+            deadline = time.monotonic() + self.command_timeout_s
+            with self._cond:
+                while not self._replies:
+                    if self._error is not None or self._closed:
+                        raise FTS3Error(f"no reply to {what!r}: the driver stopped")
+                    remaining = deadline - time.monotonic()
+                    if remaining <= 0:
+                        raise FTS3TimeoutError(
+                            f"no reply to {what!r} within {self.command_timeout_s:.3f} s"
+                        )
+                    self._cond.wait(remaining)
+                reply = self._replies.popleft()
+        if not reply.ok:
+            raise CommandError(f"the board refused {what!r}: {reply.text}")
+        return reply
+
+    # -- statistics -----------------------------------------------------------------------
+
+    @property
+    def stats(self) -> FTS3Stats:
+        with self._cond:
+            now = time.monotonic()
+            last = self._opened_at if self._latest is None else self._latest.host_time_s
+            span = self._receipts[-1] - self._receipts[0] if len(self._receipts) > 1 else 0.0
+            return FTS3Stats(
+                frames=self._count,
+                rejects=sum(self._rejects.values()),
+                rejects_by_reason=dict(self._rejects),
+                replies=self._n_replies,
+                notices=self._n_notices,
+                dropped=self._dropped,
+                timestamp_gaps=self._gaps,
+                missed_frames=self._missed,
+                rate_hz=(len(self._receipts) - 1) / span if span > 0 else 0.0,
+                last_frame_age_s=None if self._latest is None else now - last,
+                stale=now - last > self.stale_after_s,
+                last_reject=self._last_reject,
+            )
+
+    # -- reader ---------------------------------------------------------------------------
+
+    def _read_loop(self) -> None:
+        port = self._serial
+        try:
+            while not self._stop.is_set():
+                data = port.read(1)
+                if not data:
+                    continue
+                waiting = port.in_waiting
+                if waiting:
+                    data += port.read(waiting)
+                self._handle(self._parser.feed(data, time.monotonic()))
+        except Exception as error:  # the port failed under us: report it to every waiter
+            if not self._stop.is_set():
+                _log.error("FTS3 reader stopped: %s", error)
+                with self._cond:
+                    self._error = error
+        finally:
+            with self._cond:
+                self._cond.notify_all()
+
+    def _handle(self, events: list[Event]) -> None:
+        with self._cond:
+            for event in events:
+                if isinstance(event, ForceFrame):
+                    self._accept(event)
+                elif isinstance(event, Reply):
+                    self._n_replies += 1
+                    self._replies.append(event)
+                elif isinstance(event, Rejected):
+                    self._rejects[event.reason] += 1
+                    self._last_reject = event
+                    _log.debug("FTS3 line rejected (%s): %r", event.reason.name, event.raw)
+                else:
+                    self._n_notices += 1
+                    _log.info("FTS3 board says: %s", event.text)
+            self._cond.notify_all()
+
+    def _accept(self, frame: ForceFrame) -> None:
+        if self._tare is not None:
+            frame = apply_tare(frame, self._tare)
+        previous = self._latest
+        if (
+            previous is not None
+            and previous.board_time_s is not None
+            and frame.board_time_s is not None
+        ):
+            steps = (frame.board_time_s - previous.board_time_s) / self._period_s
+            if steps >= _GAP_FACTOR:
+                self._gaps += 1
+                self._missed += round(steps) - 1
+        self._latest = frame
+        self._count += 1
+        self._receipts.append(frame.host_time_s)
+        if self._queue_on:
+            if len(self._queue) == self._queue.maxlen:
+                self._dropped += 1
+            self._queue.append(frame)
+
+    # -- lifetime -------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Stop the reader and, if this driver opened the port, close it. Idempotent."""
+        with self._cond:
+            if self._closed:
+                return
+            self._closed = True
+            self._cond.notify_all()
+        self._stop.set()
+        cancel = getattr(self._serial, "cancel_read", None)
+        if cancel is not None:
+            cancel()
+        self._reader.join()
+        if self._owns_port:
+            self._serial.close()
+
+    def __enter__(self) -> FTS3:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def _open(port: str, baudrate: int) -> Any:
+    """Open a port name or pyserial URL at ``baudrate``, asking FTDI for 1 ms latency."""
+    try:
+        handle = serial.serial_for_url(port, baudrate=baudrate, timeout=_READ_TIMEOUT_S)
+    except (serial.SerialException, OSError, ValueError) as error:
+        raise FTS3Error(f"cannot open FTS3 port {port!r}: {error}") from error
+    try:
+        handle.set_low_latency_mode(True)
+    except (AttributeError, OSError, ValueError) as error:
+        level = logging.WARNING if "ttyUSB" in port else logging.DEBUG
+        _log.log(level, "low-latency mode not set on %s (%s): frames may arrive late", port, error)
+    handle.reset_input_buffer()
+    return handle

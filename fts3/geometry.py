@@ -1,0 +1,137 @@
+# Sensor conventions as settings, normal/tangential decomposition, and the software tare.
+"""From raw sensor columns to what the controller needs: compression and shear per pad.
+
+Frames: the *sensor frame* is the board's columns X, Y, Z as they arrive. The *pad frame*
+is the fingertip frame of RH8D-KINEMATICS.md: +x is the pad's outward normal, y and z lie
+in the pad plane. The quantity in the pad frame is the force the object exerts on the pad,
+so pressing points along -x.
+
+Defaults (per sensor, each a setting because the hardware convention is unconfirmed):
+
+- ``normal_axis = 0``: the sensor's X column carries the pad normal, so the sensor frame
+  *is* the pad frame and the physics world can feed pad-frame forces straight through.
+  The vendor's tools call the normal axis Z; for that naming use ``normal_axis = 2``
+  (the tangents are then X and Y, in that order).
+- ``pressing_sign = -1``: pressing the pad makes the normal reading negative on the wire,
+  as the paper's numbers imply (DESIGN.md B2).
+- ``tangent_signs = (1, 1)``: the other two columns, in cyclic order after the normal
+  column, are the pad frame's y and z.
+
+After :func:`decompose`, ``normal_n`` is compression positive whatever the convention.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import numpy.typing as npt
+from pydantic import BaseModel, ConfigDict, Field
+
+from fts3.codec import DEFAULT_MAX_ABS_N, DEFAULT_MAX_LINE_BYTES
+from fts3.frames import N_SENSORS, FingertipForces, FloatArray, ForceFrame
+
+Sign = Literal[-1, 1]
+
+
+class SensorConvention(BaseModel):
+    """How one sensor's three columns map onto its pad frame (see the module notes)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    normal_axis: Literal[0, 1, 2] = 0
+    pressing_sign: Sign = -1
+    tangent_signs: tuple[Sign, Sign] = (1, 1)
+
+    def columns(self) -> tuple[int, int, int]:
+        """Sensor column feeding pad x, y, z."""
+        c = self.normal_axis
+        return c, (c + 1) % 3, (c + 2) % 3
+
+    def signs(self) -> tuple[int, int, int]:
+        """Factor from each of those columns to the pad-frame component."""
+        return -self.pressing_sign, self.tangent_signs[0], self.tangent_signs[1]
+
+
+class SensorSettings(BaseModel):
+    """Conventions of the five sensors (thumb .. little) and the parser's plausibility limits."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    sensors: Annotated[
+        tuple[SensorConvention, ...], Field(min_length=N_SENSORS, max_length=N_SENSORS)
+    ] = (SensorConvention(),) * N_SENSORS
+    max_abs_n: Annotated[float, Field(gt=0)] = DEFAULT_MAX_ABS_N
+    max_line_bytes: Annotated[int, Field(ge=64)] = DEFAULT_MAX_LINE_BYTES
+
+    @classmethod
+    def load(cls, path: str | Path) -> SensorSettings:
+        """Settings from a JSON file; a typo or a bad value is a pydantic ValidationError."""
+        return cls.model_validate_json(Path(path).read_text(encoding="utf-8"))
+
+    def _maps(self) -> tuple[npt.NDArray[np.intp], FloatArray]:
+        columns = np.array([s.columns() for s in self.sensors], dtype=np.intp)
+        signs = np.array([s.signs() for s in self.sensors], dtype=np.float64)
+        return columns, signs
+
+
+#: The defaults documented above.
+DEFAULT_SETTINGS = SensorSettings()
+
+_ROWS = np.arange(N_SENSORS)[:, None]
+
+
+def _forces(frame_or_forces: ForceFrame | npt.ArrayLike) -> FloatArray:
+    forces = (
+        frame_or_forces.forces_n if isinstance(frame_or_forces, ForceFrame) else frame_or_forces
+    )
+    array = np.asarray(forces, dtype=np.float64)
+    if array.shape != (N_SENSORS, 3):
+        raise ValueError(f"forces must have shape ({N_SENSORS}, 3), got {array.shape}")
+    return array
+
+
+def pad_from_sensor(
+    frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
+) -> FloatArray:
+    """Forces on each pad in its pad frame, from sensor columns. Axes never mix NaNs."""
+    columns, signs = settings._maps()
+    return np.asarray(signs * _forces(frame_or_forces)[_ROWS, columns], dtype=np.float64)
+
+
+def sensor_from_pad(
+    forces_pad_n: npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
+) -> FloatArray:
+    """The inverse: what the board reads for given pad-frame forces (for simulators)."""
+    columns, signs = settings._maps()
+    raw = np.empty((N_SENSORS, 3))
+    raw[_ROWS, columns] = signs * _forces(forces_pad_n)
+    return raw
+
+
+def decompose(
+    frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
+) -> FingertipForces:
+    """Normal force (compression positive) and tangential vector (pad frame, x = 0) per pad."""
+    pad = pad_from_sensor(frame_or_forces, settings)
+    tangential = pad.copy()
+    tangential[:, 0] = np.where(np.isnan(pad[:, 1:]).all(axis=1), np.nan, 0.0)
+    return FingertipForces(normal_n=-pad[:, 0], tangential_n=tangential)
+
+
+def tare_offsets(frames: Sequence[ForceFrame]) -> FloatArray:
+    """Software tare: the mean reading per axis over ``frames`` (0 where never present)."""
+    if not frames:
+        raise ValueError("a software tare needs at least one frame")
+    stack = np.stack([frame.forces_n for frame in frames])
+    present = ~np.isnan(stack)
+    counts = present.sum(axis=0)
+    sums = np.where(present, stack, 0.0).sum(axis=0)
+    return np.asarray(np.where(counts > 0, sums / np.maximum(counts, 1), 0.0), dtype=np.float64)
+
+
+def apply_tare(frame: ForceFrame, offsets_n: npt.ArrayLike) -> ForceFrame:
+    """The frame with ``offsets_n`` (5, 3) subtracted; absent axes stay absent."""
+    return ForceFrame(frame.board_time_s, frame.host_time_s, frame.forces_n - _forces(offsets_n))
