@@ -25,7 +25,8 @@ Modes and transitions (requests come from the operator):
   again while letting go does not close the hand). Grasp size reaching its maximum
   -> OPEN; GRASP request -> GRASP (from the present size); OPEN request -> OPEN.
 
-Input policy: an active finger's reading that is NaN (missing) or infinite, a
+Input policy: an active finger's reading that is NaN (missing), infinite or beyond
+``max_force_n`` (corrupt: the FTS3 reads up to about 30 N), a
 non-finite hand orientation or pad rotation, or a frame whose ``dt_s`` is not a
 finite, non-negative number within ``stale_after_s`` is not used. The step then
 returns the state unchanged (grasp size held: never loosened, never tightened;
@@ -85,6 +86,7 @@ class Hold(Enum):
 
     MISSING = "missing"  # an active finger's reading is NaN
     NON_FINITE = "non_finite"  # an active finger's reading is infinite
+    OUT_OF_RANGE = "out_of_range"  # an active finger's reading exceeds max_force_n
     BAD_POSE = "bad_pose"  # hand orientation or an active pad rotation is not finite
     STALE = "stale"  # dt_s is not finite, negative or above the staleness limit
 
@@ -158,6 +160,8 @@ def _hold_reason(obs: Observation, params: ControllerParams, grasp_type: GraspTy
         return Hold.MISSING
     if not np.isfinite(readings).all():
         return Hold.NON_FINITE
+    if (np.abs(readings) > params.max_force_n).any():
+        return Hold.OUT_OF_RANGE
     pose = np.concatenate((obs.hand_orientation.ravel(), obs.pad_rotations[active].ravel()))
     if not np.isfinite(pose).all():
         return Hold.BAD_POSE

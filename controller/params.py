@@ -60,6 +60,9 @@ class ControllerParams(BaseModel):
     stale_after_s: float = Field(
         default=0.1, gt=0.0,
         description="a frame later than this after the previous one is stale, s")
+    max_force_n: float = Field(
+        default=50.0, gt=0.0,
+        description="a reading beyond this magnitude is corrupt and holds the grasp, N")
     gravity_world: tuple[float, float, float] = Field(
         default=(0.0, 0.0, -1.0), description="direction of gravity, world frame, any length")
 

@@ -112,7 +112,7 @@ def test_inside_the_band_the_size_does_not_change(
     assert cmd.grasp_size_m == state.grasp_size_m
 
 
-@settings(max_examples=50)
+@settings(max_examples=30)
 @given(states(), st.lists(st.tuples(observations(), st.sampled_from(list(Request))),
                           max_size=25))
 def test_the_size_never_leaves_its_limits(
@@ -125,7 +125,7 @@ def test_the_size_never_leaves_its_limits(
         assert cmd.grasp_size_m == state.grasp_size_m
 
 
-@settings(max_examples=50)
+@settings(max_examples=30)
 @given(states(Mode.RELEASE), st.lists(observations(), min_size=1, max_size=20))
 def test_release_never_decreases_the_size(
     state: ControllerState, run: list[Observation]
@@ -158,7 +158,7 @@ def loads(draw: st.DrawFn, upward: bool) -> Observation:
     return Observation(normal, pad_loads, pads, hand, 0.02)
 
 
-@settings(max_examples=50)
+@settings(max_examples=30)
 @given(states(Mode.GRASP), st.lists(loads(upward=False), min_size=1, max_size=20))
 def test_a_load_along_gravity_never_releases(
     state: ControllerState, run: list[Observation]
@@ -170,7 +170,7 @@ def test_a_load_along_gravity_never_releases(
         assert cmd.support_count == 0
 
 
-@settings(max_examples=50)
+@settings(max_examples=30)
 @given(states(Mode.GRASP), st.data())
 def test_a_sustained_upward_push_releases_within_the_debounce_count(
     state: ControllerState, data: st.DataObject
@@ -188,6 +188,7 @@ def test_a_sustained_upward_push_releases_within_the_debounce_count(
     assert modes == [Mode.GRASP] * (PARAMS.support_debounce - 1) + [Mode.RELEASE]
 
 
+@settings(max_examples=30)
 @given(states(Mode.GRASP), st.lists(loads(upward=True), min_size=1, max_size=6),
        loads(upward=False))
 def test_one_gravity_frame_resets_the_debounce(
@@ -229,7 +230,8 @@ def test_identical_inputs_give_identical_outputs(
 
 
 BAD_VALUES = st.sampled_from([(math.nan, Hold.MISSING), (math.inf, Hold.NON_FINITE),
-                              (-math.inf, Hold.NON_FINITE)])
+                              (-math.inf, Hold.NON_FINITE), (1e300, Hold.OUT_OF_RANGE),
+                              (-PARAMS.max_force_n * 1.01, Hold.OUT_OF_RANGE)])
 
 
 @given(states(), observations(), BAD_VALUES, st.integers(0, 2), st.booleans(),

@@ -1,0 +1,160 @@
+# The MCAP run log: what is written reads back exactly, and replay reproduces every command.
+"""Round trips of :mod:`controller.runlog` through real MCAP files."""
+
+from __future__ import annotations
+
+import io
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from mcap.records import Chunk
+from mcap.stream_reader import StreamReader
+from mcap.writer import Writer
+
+from controller import (
+    Command,
+    ControllerParams,
+    ControllerState,
+    GraspType,
+    Mode,
+    Observation,
+    Request,
+    step,
+)
+from controller.runlog import Run, RunLogError, RunLogWriter, read_run, replay, same_commands
+
+PARAMS = ControllerParams(support_debounce=2, k_grasp_m_per_n=0.01)
+odd_values = st.sampled_from([math.nan, math.inf, -math.inf, -0.0, 5e-324, 1e300])
+readings = st.one_of(st.floats(-2.0, 20.0), odd_values)
+
+
+@st.composite
+def cycles(draw: st.DrawFn) -> Observation:
+    """Observations with realistic and odd readings, absent fingers, stale frames, requests."""
+    normal = np.array(draw(st.lists(readings, min_size=5, max_size=5)))
+    tangential = np.array(draw(st.lists(readings, min_size=15, max_size=15))).reshape(5, 3)
+    angle = draw(st.floats(-math.pi, math.pi))
+    c, s = math.cos(angle), math.sin(angle)
+    hand = np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+    pads = np.stack([np.eye(3), hand, hand.T, np.eye(3), hand])
+    dt = draw(st.one_of(st.just(0.02), st.floats(0.0, 0.2)))
+    request = draw(st.sampled_from(list(Request)))
+    grasp_type = draw(st.one_of(st.none(), st.sampled_from(list(GraspType))))
+    return Observation(normal, tangential, pads, hand, dt, request, grasp_type)
+
+
+def _record(path: Path, run: list[Observation], chunk_bytes: int = 64 * 1024) -> list[Command]:
+    state = ControllerState.initial(PARAMS)
+    commands = []
+    with RunLogWriter(path, PARAMS, state, chunk_bytes=chunk_bytes) as log:
+        for i, obs in enumerate(run):
+            state, cmd = step(state, obs, PARAMS)
+            log.write(0.02 * i, obs, cmd, {"index_flexion": 0.1 * i}, latency_s=1e-4 * i)
+            commands.append(cmd)
+    return commands
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(cycles(), min_size=1, max_size=30))
+def test_a_recorded_run_reads_back_and_replays_bit_for_bit(run: list[Observation]) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "run.mcap"
+        recorded = _record(path, run)
+        back = read_run(path)
+        assert back.params == PARAMS
+        assert back.initial_state == ControllerState.initial(PARAMS)
+        assert same_commands(back.commands, recorded)
+        assert same_commands(replay(path), recorded)
+        for name in ("normal_n", "tangential_n", "pad_rotations", "hand_orientation", "dt_s"):
+            logged = np.array([getattr(o, name) for o in run])
+            assert np.array_equal(back.array(name), logged, equal_nan=True), name
+            assert np.array_equal(np.signbit(back.array(name)), np.signbit(logged))
+        assert [o.request for o in back.observations] == [o.request for o in run]
+        assert [o.grasp_type for o in back.observations] == [o.grasp_type for o in run]
+        assert back.array("grasp_size_m").shape == (len(run),)
+        assert back.array("net_tangential_world_n").shape == (len(run), 3)
+        assert np.array_equal(back.latency_s, 1e-4 * np.arange(len(run)))
+        assert np.array_equal(back.time_s, 0.02 * np.arange(len(run)))
+
+
+def _closing_run(n: int) -> list[Observation]:
+    pads = np.stack([np.eye(3)] * 5)
+    first = Observation(np.zeros(5), np.zeros((5, 3)), pads, np.eye(3), 0.02, Request.GRASP)
+    rest = [Observation(np.full(5, 0.01 * i), np.zeros((5, 3)), pads, np.eye(3), 0.02)
+            for i in range(n)]
+    return [first, *rest]
+
+
+def test_replay_with_other_params_gives_other_commands(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    recorded = _record(path, _closing_run(20))
+    assert recorded[-1].mode is Mode.GRASP
+    slower = replay(path, PARAMS.model_copy(update={"k_grasp_m_per_n": 0.001}))
+    assert not same_commands(slower, recorded)
+    assert slower[-1].grasp_size_m > recorded[-1].grasp_size_m
+
+
+def test_unknown_signal_is_a_key_error(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    _record(path, _closing_run(2))
+    with pytest.raises(KeyError, match="grip"):
+        read_run(path).array("grip")
+
+
+def test_an_mcap_file_that_is_not_a_run_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "other.mcap"
+    with path.open("wb") as f:
+        writer = Writer(f)
+        writer.start()
+        writer.finish()  # type: ignore[no-untyped-call]
+    with pytest.raises(RunLogError, match="/controller/start"):
+        read_run(path)
+    (tmp_path / "text.mcap").write_text("hello")
+    with pytest.raises(RunLogError, match="not an MCAP file"):
+        read_run(tmp_path / "text.mcap")
+
+
+@pytest.fixture(scope="module")
+def long_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[bytes, list[Command]]:
+    path = tmp_path_factory.mktemp("long") / "run.mcap"
+    recorded = _record(path, _closing_run(500), chunk_bytes=4096)
+    return path.read_bytes(), recorded
+
+
+@pytest.mark.parametrize("keep", [0.3, 0.6, 0.99])
+def test_a_log_cut_short_yields_its_complete_cycles_and_says_so(
+    tmp_path: Path, long_run: tuple[bytes, list[Command]], keep: float
+) -> None:
+    data, recorded = long_run
+    (tmp_path / "cut.mcap").write_bytes(data[: int(len(data) * keep)])
+    back = read_run(tmp_path / "cut.mcap")
+    assert back.truncated
+    assert 0 < len(back.commands) <= len(recorded)
+    assert same_commands(back.commands, recorded[: len(back.commands)])
+    assert same_commands(replay(tmp_path / "cut.mcap"), recorded[: len(back.commands)])
+
+
+def test_a_damaged_chunk_is_detected_not_misread(
+    tmp_path: Path, long_run: tuple[bytes, list[Command]]
+) -> None:
+    data, recorded = long_run
+    assert not read_run_bytes(tmp_path, data).truncated
+    stream = io.BytesIO(data)
+    chunk_ends = [stream.tell() for record in StreamReader(stream, emit_chunks=True).records
+                  if isinstance(record, Chunk)]
+    damaged = bytearray(data)
+    damaged[chunk_ends[len(chunk_ends) // 2] - 10] ^= 0x04  # inside the compressed records
+    back = read_run_bytes(tmp_path, bytes(damaged))
+    assert back.truncated
+    assert 0 < len(back.commands) < len(recorded)
+    assert same_commands(back.commands, recorded[: len(back.commands)])
+
+
+def read_run_bytes(tmp_path: Path, data: bytes) -> Run:
+    (tmp_path / "x.mcap").write_bytes(data)
+    return read_run(tmp_path / "x.mcap")
