@@ -1,0 +1,415 @@
+# Emulated firmware of one RH8D bus device: its control-table memory and what each instruction does.
+"""The registers of an actuator or of the main board, and the Protocol 2.0 semantics on them.
+
+A :class:`Firmware` is one device on the bus; :mod:`rh8d.virtual.servo_bus` decodes packets and
+calls it, and the clock (:mod:`rh8d.virtual.hand`) couples an :class:`ActuatorFirmware` to its
+:class:`~rh8d.virtual.plant.ServoPlant`: :meth:`ActuatorFirmware.command` hands the goal
+registers to the plant, :meth:`ActuatorFirmware.update` stores what the plant reports. Every
+method takes the table's one lock (``registers.lock``), briefly, so the bus thread and a
+simulation thread can share a device.
+
+Register layout: :mod:`rh8d.control_table` (the actuators' MX-style table and the main board's
+model 405 with palm IR and capacitive sensors), plus what real firmware also has: baud rate (4),
+return delay (5), status return level (16) and, on actuators, temperature limit (11) and the
+REG_WRITE flag (44). Addresses below 24 are EEPROM (kept by REBOOT), the rest RAM. Id and baud
+rate are read-only here: the emulated hand's wiring is fixed. Emulator defaults (documented, not
+measured on an RH8D): return delay 2 (x 2 us = 4 us), status return level 2 (reply to
+everything), shutdown 36 (overheat + overload), temperature limit 80 C, current limit 1000 mA,
+overload threshold 200, P gain 32.
+
+Error codes of a status reply, checked in this order, and nothing is changed when one is set:
+
+* ``INSTRUCTION``: an instruction these devices do not know (FAST_SYNC_READ included).
+* ``DATA_LENGTH``: parameters of the wrong size for the instruction.
+* ``DATA_RANGE``: an address block that runs past the end of the control table.
+* ``ACCESS``: a write to a read-only register or to an address no register occupies.
+* ``DATA_LENGTH``: a write that covers only part of a multi-byte register (on hardware a
+  split write loses the low byte, so it is refused).
+* ``DATA_LIMIT``: a value outside the register's limits (or a bad FACTORY_RESET/CLEAR option).
+* ``CRC`` is produced by the bus, which sees the corrupted packet.
+
+Bit 7 (alert) is set in every reply while the hardware-error register (47) is not zero.
+
+Protection: the overload value (67) counts up at 100 a second while the motor draws at least
+95 % of its effort cap (current limit x torque limit / 1023) and down at 25 a second otherwise;
+reaching the overload threshold (66) is an overload, a temperature at or above the limit (11)
+an overheat. If the fault's bit is in the shutdown register (18) it is set in register 47 and
+torque goes off; torque cannot come back on (not by writing 24, not by a goal write, which
+otherwise switches torque on) until the host writes 0 to register 47 or reboots the servo.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+from rh8d.calibration import DEFAULT_CURRENT_LIMIT_MA
+from rh8d.control_table import (
+    ACTUATOR,
+    ACTUATOR_MODEL_NUMBER,
+    MAIN_BOARD,
+    MAIN_BOARD_MODEL_NUMBER,
+    Register,
+)
+from rh8d.errors import HardwareFault
+from rh8d.protocol import (
+    ALERT_BIT,
+    CLEAR_KEY,
+    Instruction,
+    ProtocolError,
+    StatusError,
+    parse_read_params,
+    parse_write_params,
+)
+from rh8d.virtual.plant import TORQUE_LIMIT_FULL, ServoCommand, ServoReading
+
+FIRMWARE_VERSION = 1
+#: Register 4 value for 1 Mbps (MX: 2 Mbps / (value + 1)).
+BAUD_1MBPS = 1
+#: Return delay unit (register 5), seconds.
+RETURN_DELAY_UNIT_S = 2e-6
+EEPROM_END = 24
+
+#: CLEAR options: 0x01 resets multi-turn (nothing to do on these absolute servos), 0x02 clears
+#: the hardware error like writing 0 to register 47.
+CLEAR_MULTI_TURN = 0x01
+CLEAR_ERRORS = 0x02
+
+_OVERLOAD_RISE_PER_S = 100.0
+_OVERLOAD_FALL_PER_S = 25.0
+_SATURATED = 0.95
+
+
+#: Registers the emulated firmware has beyond :mod:`rh8d.control_table` (MX-style addresses).
+_EXTRA = (
+    Register("baud_rate", 4, 1, access="r", doc="MX code: 2 Mbps / (value + 1)"),
+    Register("return_delay", 5, 1, limits=(0, 254), doc="2 us units"),
+    Register("status_return_level", 16, 1, limits=(0, 2), doc="0 ping, 1 reads, 2 all"),
+)
+_ACTUATOR_EXTRA = (
+    Register("temperature_limit", 11, 1, limits=(0, 150), unit="degC"),
+    Register("registered", 44, 1, access="r", doc="1 while a REG_WRITE waits for ACTION"),
+)
+
+
+def _emulated(table: Mapping[str, Register], *extra: Register) -> tuple[Register, ...]:
+    """The control table as the emulator serves it: id read-only, 47 writable only to 0."""
+    registers = {**table, **{r.name: r for r in extra}}
+    registers["id"] = replace(registers["id"], access="r")
+    if "hardware_error" in registers:
+        registers["hardware_error"] = replace(registers["hardware_error"], limits=(0, 0))
+    return tuple(registers.values())
+
+
+ACTUATOR_REGISTERS = _emulated(ACTUATOR, *_EXTRA, *_ACTUATOR_EXTRA)
+MAIN_BOARD_REGISTERS = _emulated(MAIN_BOARD, *_EXTRA)
+
+_COMMON_DEFAULTS = {
+    "firmware_version": FIRMWARE_VERSION,
+    "baud_rate": BAUD_1MBPS,
+    "return_delay": 2,
+    "status_return_level": 2,
+}
+ACTUATOR_DEFAULTS: Mapping[str, int] = {
+    **_COMMON_DEFAULTS,
+    "model_number": ACTUATOR_MODEL_NUMBER,
+    "temperature_limit": 80,
+    "shutdown": HardwareFault.OVERHEATING | HardwareFault.OVERLOAD,
+    "p_gain": 32,
+    "torque_limit": TORQUE_LIMIT_FULL,
+    "overload_threshold": 200,
+    "current_limit": DEFAULT_CURRENT_LIMIT_MA,
+}
+MAIN_BOARD_DEFAULTS: Mapping[str, int] = {
+    **_COMMON_DEFAULTS,
+    "model_number": MAIN_BOARD_MODEL_NUMBER,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Reply:
+    """A status reply before framing: ERR byte (alert bit included) and parameters."""
+
+    error: int
+    params: bytes = b""
+
+
+class Registers:
+    """A device's control-table memory: raw bytes, its fields, and the lock that guards both.
+
+    :meth:`read` and :meth:`write` bypass access rights and limits: they are how a simulator
+    sets a sensor value or a test inspects the emulated state, not what the host can do.
+    """
+
+    def __init__(self, registers: Sequence[Register], defaults: Mapping[str, int]) -> None:
+        self.fields = {r.name: r for r in registers}
+        self.size = max(r.end for r in registers)
+        self.memory = bytearray(self.size)
+        self.owner: list[Register | None] = [None] * self.size
+        for r in registers:
+            self.owner[r.address : r.end] = [r] * r.size
+        self.lock = threading.RLock()
+        for name, value in defaults.items():
+            self.set(name, value)
+        self.defaults = defaults
+
+    def read(self, address: int, size: int, *, signed: bool = False) -> int:
+        with self.lock:
+            return int.from_bytes(self.memory[address : address + size], "little", signed=signed)
+
+    def write(self, address: int, size: int, value: int) -> None:
+        with self.lock:
+            self.memory[address : address + size] = (value % (1 << 8 * size)).to_bytes(
+                size, "little"
+            )
+
+    def get(self, name: str | Register) -> int:
+        f = self.fields[name] if isinstance(name, str) else name
+        return self.read(f.address, f.size, signed=f.signed)
+
+    def set(self, name: str | Register, value: int) -> None:
+        f = self.fields[name] if isinstance(name, str) else name
+        self.write(f.address, f.size, value)
+
+
+class Firmware:
+    """One device: answers PING, READ, WRITE, REG_WRITE, ACTION, REBOOT, FACTORY_RESET, CLEAR."""
+
+    def __init__(
+        self,
+        id: int,
+        registers: Sequence[Register] = MAIN_BOARD_REGISTERS,
+        defaults: Mapping[str, int] = MAIN_BOARD_DEFAULTS,
+    ) -> None:
+        self.registers = Registers(registers, defaults)
+        self.registers.set("id", id)
+        self.id = id
+        self._registered: tuple[int, bytes] | None = None
+
+    @property
+    def return_delay_s(self) -> float:
+        return self.registers.get("return_delay") * RETURN_DELAY_UNIT_S
+
+    def answers(self, instruction: int) -> bool:
+        """Whether the status return level (16) lets this instruction be answered."""
+        level = self.registers.get("status_return_level")
+        if instruction == Instruction.PING:
+            return True
+        reads = (Instruction.READ, Instruction.SYNC_READ, Instruction.BULK_READ)
+        return level >= 2 or (level == 1 and instruction in reads)
+
+    def hardware_error(self) -> int:
+        """Register 47 (the main board has none: always 0)."""
+        return 0
+
+    def status(self, code: int, params: bytes = b"") -> Reply:
+        """A reply with error ``code`` (0 = none) and the alert bit while a fault is set."""
+        return Reply(code | (ALERT_BIT if self.hardware_error() else 0), params)
+
+    def execute(self, instruction: int, params: bytes, *, broadcast: bool = False) -> Reply:
+        """Carry out one instruction addressed to this device (or to all, ``broadcast``)."""
+        with self.registers.lock:
+            try:
+                code, data = self._execute(instruction, params, broadcast)
+            except ProtocolError:
+                code, data = StatusError.DATA_LENGTH, b""
+            return self.status(code, data)
+
+    def _execute(self, instruction: int, params: bytes, broadcast: bool) -> tuple[int, bytes]:
+        if instruction == Instruction.PING:
+            return 0, bytes(self.registers.memory[0:3])
+        if instruction == Instruction.READ:
+            return self._read(*parse_read_params(params))
+        if instruction == Instruction.WRITE:
+            return self.write(*parse_write_params(params)), b""
+        if instruction == Instruction.REG_WRITE:
+            return self._reg_write(*parse_write_params(params)), b""
+        if instruction in (Instruction.ACTION, Instruction.REBOOT):
+            if params:
+                raise ProtocolError("ACTION and REBOOT take no parameters")
+            return (self._action() if instruction == Instruction.ACTION else self._reboot()), b""
+        if instruction == Instruction.FACTORY_RESET:
+            return self._factory_reset(params, broadcast), b""
+        if instruction == Instruction.CLEAR:
+            return self._clear(params), b""
+        return StatusError.INSTRUCTION, b""
+
+    def read(self, address: int, length: int) -> Reply:
+        """READ, and one device's part of SYNC_READ and BULK_READ; undefined bytes read 0."""
+        with self.registers.lock:
+            return self.status(*self._read(address, length))
+
+    def _read(self, address: int, length: int) -> tuple[int, bytes]:
+        if address + length > self.registers.size:
+            return StatusError.DATA_RANGE, b""
+        return 0, bytes(self.registers.memory[address : address + length])
+
+    def write(self, address: int, data: bytes) -> int:
+        """WRITE, and one device's part of SYNC_WRITE and BULK_WRITE: the error code, 0 if done."""
+        with self.registers.lock:
+            code = self._check_write(address, data)
+            if not code:
+                self._apply(address, data)
+            return code
+
+    def _check_write(self, address: int, data: bytes) -> int:
+        regs = self.registers
+        end = address + len(data)
+        if end > regs.size:
+            return StatusError.DATA_RANGE
+        covered = regs.owner[address:end]
+        if any(f is None or f.access != "rw" for f in covered):
+            return StatusError.ACCESS
+        first, last = covered[0], covered[-1]
+        assert first is not None and last is not None
+        if first.address < address or last.end > end:
+            return StatusError.DATA_LENGTH
+        for f in dict.fromkeys(covered):
+            assert f is not None
+            offset = f.address - address
+            value = int.from_bytes(data[offset : offset + f.size], "little", signed=f.signed)
+            low, high = f.range
+            if not low <= value <= high:
+                return StatusError.DATA_LIMIT
+        return 0
+
+    def _apply(self, address: int, data: bytes) -> None:
+        self.registers.memory[address : address + len(data)] = data
+
+    def _reg_write(self, address: int, data: bytes) -> int:
+        code = self._check_write(address, data)
+        if not code:
+            self._registered = (address, bytes(data))
+            self._set_registered(True)
+        return code
+
+    def _set_registered(self, flag: bool) -> None:
+        """Actuators show a pending REG_WRITE in register 44; the main board has no such flag."""
+
+    def _action(self) -> int:
+        if self._registered is not None:
+            address, data = self._registered
+            self._registered = None
+            self._set_registered(False)
+            self._apply(address, data)
+        return 0
+
+    def _reset(self, addresses: range) -> None:
+        """Writable registers in ``addresses`` to their defaults; a pending REG_WRITE dropped."""
+        for f in self.registers.fields.values():
+            if f.access == "rw" and f.address in addresses:
+                self.registers.set(f, self.registers.defaults.get(f.name, 0))
+        self._registered = None
+        self._set_registered(False)
+
+    def _reboot(self) -> int:
+        self._reset(range(EEPROM_END, self.registers.size))
+        return 0
+
+    def _factory_reset(self, params: bytes, broadcast: bool) -> int:
+        if len(params) != 1:
+            raise ProtocolError("FACTORY_RESET takes one option byte")
+        if params[0] not in (0x01, 0x02, 0xFF):
+            return StatusError.DATA_LIMIT
+        if not (broadcast and params[0] == 0xFF):  # e-manual: never a broadcast full reset
+            self._reset(range(self.registers.size))
+        return 0
+
+    def _clear(self, params: bytes) -> int:
+        if len(params) != 1 + len(CLEAR_KEY):
+            raise ProtocolError("CLEAR takes an option byte and the 4-byte key")
+        if params[1:] != CLEAR_KEY or params[0] not in (CLEAR_MULTI_TURN, CLEAR_ERRORS):
+            return StatusError.DATA_LIMIT
+        if params[0] == CLEAR_ERRORS:
+            self._clear_errors()
+        return 0
+
+    def _clear_errors(self) -> None:
+        """Nothing to clear on the main board."""
+
+
+class ActuatorFirmware(Firmware):
+    """A servo: goal registers drive its plant, present registers and protection follow it."""
+
+    def __init__(self, id: int, initial: ServoReading) -> None:
+        """``initial``: what the plant reports before the first tick; the goal is set to it."""
+        super().__init__(id, ACTUATOR_REGISTERS, ACTUATOR_DEFAULTS)
+        self.goal_writes = 0
+        self._overload = 0.0
+        regs = self.registers
+        self._goal = regs.fields["goal_position"]
+        self._torque = regs.fields["torque_enable"]
+        self._error = regs.fields["hardware_error"]
+        self.update(initial, 0.0)
+        regs.set(self._goal, initial.position_ticks)
+
+    def hardware_error(self) -> int:
+        return self.registers.memory[self._error.address]
+
+    def _apply(self, address: int, data: bytes) -> None:
+        regs = self.registers
+        super()._apply(address, data)
+        end = address + len(data)
+        if address <= self._goal.address < end:
+            self.goal_writes += 1
+            regs.set(self._torque, 1)
+        if address <= self._error.address < end:  # the host wrote 0 to it: a clean slate
+            self._overload = 0.0
+        if self.hardware_error():
+            regs.set(self._torque, 0)
+
+    def _set_registered(self, flag: bool) -> None:
+        self.registers.set("registered", int(flag))
+
+    def _reset(self, addresses: range) -> None:
+        """Also forget faults and hold where the servo is, so a reset never makes it jump."""
+        super()._reset(addresses)
+        self._clear_errors()
+        self.registers.set(self._goal, self.registers.get("present_position"))
+
+    def _clear_errors(self) -> None:
+        self.registers.set("hardware_error", 0)
+        self._overload = 0.0
+
+    def raise_alert(self, bits: int) -> None:
+        """A hardware fault, as if the servo had detected it: alert on, torque off."""
+        with self.registers.lock:
+            regs = self.registers
+            regs.set("hardware_error", regs.get("hardware_error") | bits)
+            regs.set(self._torque, 0)
+
+    def command(self) -> ServoCommand:
+        """The goal registers for the plant."""
+        with self.registers.lock:
+            regs = self.registers
+            return ServoCommand(
+                goal_ticks=regs.get(self._goal),
+                speed_raw=regs.get("goal_speed"),
+                torque_enabled=bool(regs.get(self._torque)),
+                torque_limit_raw=regs.get("torque_limit"),
+                current_limit_ma=regs.get("current_limit"),
+            )
+
+    def update(self, reading: ServoReading, dt: float) -> None:
+        """Store the plant's readings after ``dt`` seconds and apply the protection rules."""
+        with self.registers.lock:
+            regs = self.registers
+            regs.set("present_position", reading.position_ticks)
+            regs.set("present_speed", reading.speed_raw)
+            regs.set("present_current", reading.current_ma)
+            regs.set("present_temperature", min(max(reading.temperature_c, 0), 255))
+            regs.set("moving", int(reading.speed_raw != 0))
+            cap = regs.get("current_limit") * regs.get("torque_limit") / TORQUE_LIMIT_FULL
+            saturated = regs.get(self._torque) and abs(reading.current_ma) >= _SATURATED * cap
+            rate = _OVERLOAD_RISE_PER_S if saturated else -_OVERLOAD_FALL_PER_S
+            self._overload = min(max(self._overload + rate * dt, 0.0), 255.0)
+            regs.set("overload_value", int(self._overload))
+            faults = 0
+            if self._overload >= regs.get("overload_threshold"):
+                faults |= HardwareFault.OVERLOAD
+            if reading.temperature_c >= regs.get("temperature_limit"):
+                faults |= HardwareFault.OVERHEATING
+            faults &= regs.get("shutdown")
+            if faults:
+                self.raise_alert(faults)

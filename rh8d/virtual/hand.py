@@ -1,0 +1,248 @@
+# The virtual RH8D as one product: servo bus, main board, actuators, plant, clock and FTS3 board.
+"""``VirtualHand``: an emulated RH8D on ptys, in-process (a context manager) or as a process.
+
+::
+
+    with VirtualHand(paced=False) as hand:
+        bus = Bus(hand.control_port)            # any Protocol 2.0 host, byte for byte
+        hand.servo(36).registers.read(36, 2)    # what the emulated servo holds
+        hand.raise_alert(36, HardwareFault.OVERLOAD)
+
+As a process (what ``rh8d sim`` runs)::
+
+    python -m rh8d.virtual.hand [--side left] [--no-pacing] [--bit-flip-rate 0.01] ...
+
+prints ``control: /dev/pts/N`` and ``sensors: /dev/pts/M`` and serves until interrupted.
+
+Plugging in a physics world: pass ``plant=`` (a :class:`~rh8d.virtual.plant.ServoPlant`;
+default :class:`~rh8d.virtual.plant.KinematicPlant`) and ``external_clock=True``. No thread then
+moves the servos; the simulator calls :meth:`VirtualHand.advance` after each physics step, which
+pushes every actuator's goal registers into the plant, advances it and stores its readings
+(position, speed, current, temperature; protection included). With the internal clock a thread
+calls it every ``tick_s`` (2 ms) with the real elapsed time. For lockstep pacing ("the sensor
+frames pace everything") a simulator emits a sensor frame, then
+``n = hand.wait_goal_write(n, timeout)`` returns once the controller's next packet that writes a
+goal position (its SYNC_WRITE) has been applied, and only then advances the physics. The FTS3
+board's forces come from ``hand.board.set_force_source(fn)``; palm sensors are main-board
+registers (``hand.servo(30).registers.write(94, 2, value)``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from types import FrameType
+from typing import TYPE_CHECKING
+
+from rh8d.calibration import Calibration
+from rh8d.description import ACTUATORS, Side
+from rh8d.virtual.firmware import ActuatorFirmware, Firmware
+from rh8d.virtual.plant import KinematicPlant, ServoPlant
+from rh8d.virtual.servo_bus import NO_FAULTS, BusStats, Faults, ServoBus
+
+if TYPE_CHECKING:
+    from rh8d.virtual.fts3_board import VirtualFTS3Board
+
+#: Main-board id of each hand; its actuators follow it (31..38, 41..48).
+MAIN_BOARD_ID = {"right": 30, "left": 40}
+#: How often the internal clock advances the plant, seconds.
+TICK_S = 0.002
+
+
+def rest_ticks() -> list[int]:
+    """Where the actuators start: each joint at 0 rad, or its nearest limit."""
+    joints = Calibration.model_validate({}).joints
+    return [joints[name].to_ticks(0.0) for name in ACTUATORS]
+
+
+class VirtualHand:
+    """An emulated RH8D serving its control port (and, with ``sensors``, an FTS3 board)."""
+
+    def __init__(
+        self,
+        side: Side = "right",
+        *,
+        paced: bool = True,
+        faults: Faults = NO_FAULTS,
+        sensors: bool = True,
+        plant: ServoPlant | None = None,
+        external_clock: bool = False,
+        baudrate: int = 1_000_000,
+        tick_s: float = TICK_S,
+    ) -> None:
+        if side not in MAIN_BOARD_ID:
+            raise ValueError(f"side must be 'right' or 'left', got {side!r}")
+        if not tick_s > 0:
+            raise ValueError(f"tick_s must be positive, got {tick_s}")
+        base = MAIN_BOARD_ID[side]
+        self.side = side
+        self.plant: ServoPlant = plant if plant is not None else KinematicPlant(rest_ticks())
+        self.main_board = Firmware(base)
+        self.actuators = [
+            ActuatorFirmware(base + 1 + i, self.plant.reading(i)) for i in range(len(ACTUATORS))
+        ]
+        self._devices = {d.id: d for d in (self.main_board, *self.actuators)}
+        self._bus = ServoBus(list(self._devices.values()), baudrate=baudrate, paced=paced,
+                             faults=faults)
+        self.control_port: str = self._bus.path
+        self.board: VirtualFTS3Board | None = _start_board() if sensors else None
+        self.sensor_port: str | None = self.board.path if self.board is not None else None
+        self._closed = threading.Event()
+        self._tick_s = tick_s
+        self._clock = None if external_clock else threading.Thread(
+            target=self._run_clock, name="virtual-hand clock", daemon=True
+        )
+        self._bus.start()
+        if self._clock is not None:
+            self._clock.start()
+
+    # Inspection and fault injection.
+
+    def servo(self, id: int) -> Firmware:
+        """The emulated firmware of device ``id`` (the main board included)."""
+        try:
+            return self._devices[id]
+        except KeyError:
+            known = sorted(self._devices)
+            raise KeyError(f"no device {id} on this hand; its ids are {known}") from None
+
+    def raise_alert(self, id: int, bits: int) -> None:
+        """Give actuator ``id`` a hardware fault (register 47 bits): torque off, alert on."""
+        device = self.servo(id)
+        if not isinstance(device, ActuatorFirmware):
+            raise ValueError(f"device {id} is the main board, which has no hardware-error register")
+        device.raise_alert(bits)
+
+    def set_faults(self, faults: Faults) -> None:
+        self._bus.set_faults(faults)
+
+    @property
+    def faults(self) -> Faults:
+        return self._bus.faults
+
+    @property
+    def bus_stats(self) -> BusStats:
+        """What the emulated bus saw."""
+        return self._bus.stats
+
+    # The clock.
+
+    def advance(self, dt: float) -> None:
+        """Goal registers into the plant, the plant ``dt`` seconds on, readings into registers."""
+        for i, actuator in enumerate(self.actuators):
+            self.plant.command(i, actuator.command())
+        self.plant.advance(dt)
+        for i, actuator in enumerate(self.actuators):
+            actuator.update(self.plant.reading(i), dt)
+
+    @property
+    def goal_writes(self) -> int:
+        """How many packets have written a goal position so far."""
+        return self._bus.goal_writes
+
+    def wait_goal_write(self, after: int, timeout: float) -> int:
+        """Block until a packet writing a goal arrives after count ``after``; the new count."""
+        return self._bus.wait_goal_write(after, timeout)
+
+    def _run_clock(self) -> None:
+        last = time.perf_counter()
+        while not self._closed.wait(self._tick_s):
+            now = time.perf_counter()
+            self.advance(now - last)
+            last = now
+
+    # Life cycle.
+
+    def wait(self) -> None:
+        """Block until :meth:`close` (from another thread or a signal handler)."""
+        self._closed.wait()
+
+    def close(self) -> None:
+        if self._closed.is_set():
+            return
+        self._closed.set()
+        if self._clock is not None and self._clock is not threading.current_thread():
+            self._clock.join(timeout=1.0)
+        self._bus.close()
+        if self.board is not None:
+            self.board.close()
+
+    def __enter__(self) -> VirtualHand:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _start_board() -> VirtualFTS3Board:
+    """The FTS3 board, imported only when wanted (it pulls in the fts3 codec)."""
+    from rh8d.virtual.fts3_board import VirtualFTS3Board
+
+    board = VirtualFTS3Board()
+    board.start()
+    return board
+
+
+# The process (`rh8d sim`).
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``rh8d sim`` / ``python -m rh8d.virtual.hand``."""
+    parser.add_argument("--side", choices=sorted(MAIN_BOARD_ID), default="right",
+                        help="which hand: ids 30-38 (right) or 40-48 (left)")
+    parser.add_argument("--no-pacing", dest="paced", action="store_false",
+                        help="reply at once instead of at the wire speed of --baudrate")
+    parser.add_argument("--baudrate", type=int, default=1_000_000,
+                        help="bus speed the replies are paced at (default 1000000)")
+    parser.add_argument("--no-sensors", dest="sensors", action="store_false",
+                        help="do not start the virtual FTS3 board")
+    parser.add_argument("--bit-flip-rate", type=float, default=0.0,
+                        help="probability that a reply byte gets one bit flipped")
+    parser.add_argument("--drop-rate", type=float, default=0.0,
+                        help="probability that a reply byte is lost")
+    parser.add_argument("--reply-delay", type=float, default=0.0, metavar="SECONDS",
+                        help="extra delay before every reply")
+    parser.add_argument("--silent", type=int, nargs="*", default=[], metavar="ID",
+                        help="servo ids that never answer (as if unplugged)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the injected faults")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Serve one virtual hand until SIGINT or SIGTERM; print its ports first."""
+    try:
+        faults = Faults(bit_flip_rate=args.bit_flip_rate, drop_rate=args.drop_rate,
+                        reply_delay_s=args.reply_delay, silent_ids=frozenset(args.silent),
+                        seed=args.seed)
+    except ValueError as exc:
+        print(f"rh8d sim: {exc}", file=sys.stderr)
+        return 2
+    with VirtualHand(args.side, paced=args.paced, faults=faults, sensors=args.sensors,
+                     baudrate=args.baudrate) as hand:
+
+        def stop(signum: int, frame: FrameType | None) -> None:
+            hand.close()
+
+        signal.signal(signal.SIGINT, stop)
+        signal.signal(signal.SIGTERM, stop)
+        print(f"control: {hand.control_port}", flush=True)
+        if hand.sensor_port is not None:
+            print(f"sensors: {hand.sensor_port}", flush=True)
+        hand.wait()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m rh8d.virtual.hand",
+        description="Serve a virtual RH8D (servo bus and FTS3 board) on pseudo-terminals.",
+    )
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

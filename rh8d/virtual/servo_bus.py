@@ -1,0 +1,313 @@
+# The emulated RH8D servo bus: a thread that serves Protocol 2.0 on a pty for a set of devices.
+"""Decode what the host writes, dispatch it to the devices' firmware, write their replies back.
+
+One thread reads the pty, feeds :class:`rh8d.protocol.Decoder` and dispatches each packet:
+unicast instructions to :meth:`Firmware.execute`, SYNC/BULK reads and writes to the listed
+devices' ``read``/``write``. Replies go out in the order the request lists the devices, which is
+how servos chain their status packets on a real bus (broadcast PING: in id order). No reply is
+sent to a broadcast instruction other than PING, to SYNC_WRITE or BULK_WRITE, to an id nobody
+has, or when a device's status return level forbids it. A packet whose CRC is wrong but whose
+header names one of the devices gets a ``CRC`` error status from that device, as on hardware.
+Garbage is dropped and counted; nothing the host sends can stop the thread.
+
+Wire-accurate pacing (``paced=True``) models a half-duplex bus at ``baudrate`` with 10 bits a
+byte (8N1; 10 us a byte at 1 Mbps): a request occupies the wire for its length from when it
+arrived (or from when the wire fell free), each reply starts the device's return delay
+(register 5, 2 us units; default 4 us) after the wire falls free, and is written whole at the
+moment its last byte would have left the wire. Sleeping goes to a deadline with the thread's
+timer slack at 1 ns and a final spin of at most :data:`SPIN_S`. Unpaced, replies are written
+at once.
+
+Fault injection (:class:`Faults`, changeable at run time): each reply byte is dropped with
+probability ``drop_rate`` or gets one bit flipped with ``bit_flip_rate``; every reply waits an
+extra ``reply_delay_s``; devices in ``silent_ids`` act as unplugged (they neither act nor
+answer). Hardware alerts are raised on the firmware (``ActuatorFirmware.raise_alert``).
+
+For lockstep simulation the bus counts packets that wrote a goal position
+(:attr:`ServoBus.goal_writes`) and lets a simulator wait for the next one
+(:meth:`ServoBus.wait_goal_write`), counted once the whole packet has been applied.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import logging
+import math
+import os
+import random
+import sys
+import threading
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+from rh8d.protocol import (
+    BROADCAST_ID,
+    Decoder,
+    Instruction,
+    InstructionPacket,
+    ProtocolError,
+    Rejected,
+    RejectReason,
+    StatusError,
+    encode_status,
+    parse_bulk_read_params,
+    parse_bulk_write_params,
+    parse_sync_read_params,
+    parse_sync_write_params,
+)
+from rh8d.virtual.firmware import ActuatorFirmware, Firmware, Reply
+from rh8d.virtual.pty import PtyEndpoint
+
+log = logging.getLogger(__name__)
+
+BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
+#: The longest busy-wait before a reply's deadline, after a sleep that ends this early.
+SPIN_S = 50e-6
+_PACKET_OVERHEAD = 10  # header 4, id 1, length 2, instruction 1, CRC 2
+_POLL_S = 0.05  # how often an idle thread checks whether it should stop
+_PR_SET_TIMERSLACK = 29
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Faults injected into the replies; all off by default. ``seed`` makes a run repeatable."""
+
+    bit_flip_rate: float = 0.0
+    drop_rate: float = 0.0
+    reply_delay_s: float = 0.0
+    silent_ids: frozenset[int] = frozenset()
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("bit_flip_rate", "drop_rate"):
+            rate = getattr(self, name)
+            if not 0.0 <= rate <= 1.0:
+                raise ValueError(f"Faults.{name} must be a probability in [0, 1], got {rate!r}")
+        if not (math.isfinite(self.reply_delay_s) and self.reply_delay_s >= 0):
+            raise ValueError(f"Faults.reply_delay_s must be >= 0 seconds, got {self.reply_delay_s}")
+        object.__setattr__(self, "silent_ids", frozenset(self.silent_ids))
+
+
+NO_FAULTS = Faults()
+
+
+@dataclass
+class BusStats:
+    """What the emulator saw; ``internal_errors`` counts bugs it survived (should stay 0)."""
+
+    instructions: int = 0
+    replies: int = 0
+    rejected: dict[RejectReason, int] = field(default_factory=dict)
+    malformed: int = 0
+    internal_errors: int = 0
+
+
+def _precise_timers() -> None:
+    """Let this thread's sleeps end within microseconds of their deadline (Linux)."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None).prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0)
+
+
+def sleep_until(deadline: float) -> None:
+    """Sleep until ``time.perf_counter()`` reaches ``deadline``, spinning at most SPIN_S."""
+    remaining = deadline - time.perf_counter()
+    if remaining > SPIN_S:
+        time.sleep(remaining - SPIN_S)
+    while time.perf_counter() < deadline:
+        pass
+
+
+class ServoBus:
+    """Serves ``devices`` on a new pty (``path``) from :meth:`start` until :meth:`close`."""
+
+    def __init__(
+        self,
+        devices: Sequence[Firmware],
+        *,
+        baudrate: int = 1_000_000,
+        paced: bool = True,
+        faults: Faults = NO_FAULTS,
+    ) -> None:
+        if baudrate <= 0:
+            raise ValueError(f"baudrate must be positive, got {baudrate}")
+        self._devices = {d.id: d for d in sorted(devices, key=lambda d: d.id)}
+        self._actuators = [d for d in self._devices.values() if isinstance(d, ActuatorFirmware)]
+        self.byte_time_s = BITS_PER_BYTE / baudrate
+        self.paced = paced
+        self.stats = BusStats()
+        self._endpoint = PtyEndpoint()
+        os.set_blocking(self._endpoint.fileno(), False)
+        self.path = self._endpoint.path
+        self.set_faults(faults)
+        self._wire_free = 0.0
+        self._goal_seen = 0
+        self._goal_writes = 0
+        self._goal_changed = threading.Condition()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._serve, name=f"servo-bus {self.path}",
+                                        daemon=True)
+
+    def set_faults(self, faults: Faults) -> None:
+        self.faults = faults
+        self._rng = random.Random(faults.seed)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=1.0)
+        self._endpoint.close()
+
+    @property
+    def goal_writes(self) -> int:
+        """Packets so far that wrote at least one goal position."""
+        return self._goal_writes
+
+    def wait_goal_write(self, after: int, timeout: float) -> int:
+        """Block until the count exceeds ``after``; the count (still ``after`` on timeout)."""
+        with self._goal_changed:
+            self._goal_changed.wait_for(lambda: self._goal_writes > after, timeout)
+            return self._goal_writes
+
+    # The serving thread.
+
+    def _serve(self) -> None:
+        _precise_timers()
+        decoder = Decoder()
+        while not self._stop.is_set():
+            data = self._endpoint.read(4096, timeout=_POLL_S)
+            if not data:
+                continue
+            arrival = time.perf_counter()
+            for event in decoder.feed(data):
+                try:
+                    self._handle(event, arrival)
+                except OSError:
+                    return  # the pty was closed under us
+                except Exception:  # a bug must not take the bus down; counted, logged
+                    self.stats.internal_errors += 1
+                    log.exception("servo bus failed to handle %r", event)
+
+    def _handle(self, event: object, arrival: float) -> None:
+        if isinstance(event, Rejected):
+            self.stats.rejected[event.reason] = self.stats.rejected.get(event.reason, 0) + 1
+            self._occupy(arrival, len(event.raw))
+            self._send(self._crc_reply(event))
+        elif isinstance(event, InstructionPacket):
+            self.stats.instructions += 1
+            self._occupy(arrival, len(event.params) + _PACKET_OVERHEAD)
+            try:
+                replies = self._dispatch(event)
+            except ProtocolError:
+                self.stats.malformed += 1
+                replies = []
+            self._count_goal_writes()
+            self._send(replies)
+        # A status packet on the bus is another device's reply: nothing to do.
+
+    def _occupy(self, arrival: float, size: int) -> None:
+        """A request holds the wire for its length, from arrival or once the wire is free."""
+        self._wire_free = max(self._wire_free, arrival) + size * self.byte_time_s
+
+    def _device(self, id: int) -> Firmware | None:
+        if id in self.faults.silent_ids:
+            return None
+        return self._devices.get(id)
+
+    def _crc_reply(self, event: Rejected) -> list[tuple[Firmware, bytes]]:
+        raw = event.raw
+        if event.reason is not RejectReason.BAD_CRC or len(raw) < 8:
+            return []
+        device = self._device(raw[4])
+        if device is None or raw[7] == Instruction.STATUS or not device.answers(raw[7]):
+            return []
+        return [(device, self._frame(device, device.status(StatusError.CRC)))]
+
+    @staticmethod
+    def _frame(device: Firmware, reply: Reply) -> bytes:
+        return encode_status(device.id, reply.error, reply.params)
+
+    def _dispatch(self, packet: InstructionPacket) -> list[tuple[Firmware, bytes]]:
+        inst, params = packet.instruction, packet.params
+        if packet.id != BROADCAST_ID:
+            device = self._device(packet.id)
+            if device is None:
+                return []
+            reply = device.execute(inst, params)
+            return [(device, self._frame(device, reply))] if device.answers(inst) else []
+        if inst == Instruction.SYNC_READ:
+            address, length, ids = parse_sync_read_params(params)
+            return self._reads((id, address, length) for id in ids)
+        if inst == Instruction.BULK_READ:
+            return self._reads(parse_bulk_read_params(params))
+        if inst == Instruction.SYNC_WRITE:
+            address, _, data_by_id = parse_sync_write_params(params)
+            self._writes((id, address, data) for id, data in data_by_id.items())
+        elif inst == Instruction.BULK_WRITE:
+            self._writes(parse_bulk_write_params(params))
+        elif inst == Instruction.PING:
+            live = [d for d in self._devices.values() if d.id not in self.faults.silent_ids]
+            return [(d, self._frame(d, d.execute(inst, params))) for d in live]
+        else:
+            for device in self._devices.values():
+                if device.id not in self.faults.silent_ids:
+                    device.execute(inst, params, broadcast=True)
+        return []
+
+    def _reads(self, items: Iterable[tuple[int, int, int]]) -> list[tuple[Firmware, bytes]]:
+        """Each listed device's reply to reading its block, in list order."""
+        replies = []
+        for id, address, length in items:
+            device = self._device(id)
+            if device is not None and device.answers(Instruction.SYNC_READ):
+                replies.append((device, self._frame(device, device.read(address, length))))
+        return replies
+
+    def _writes(self, items: Iterable[tuple[int, int, bytes]]) -> None:
+        for id, address, data in items:
+            device = self._device(id)
+            if device is not None:
+                device.write(address, data)
+
+    def _count_goal_writes(self) -> None:
+        total = sum(a.goal_writes for a in self._actuators)
+        if total != self._goal_seen:
+            self._goal_seen = total
+            with self._goal_changed:
+                self._goal_writes += 1
+                self._goal_changed.notify_all()
+
+    def _send(self, replies: list[tuple[Firmware, bytes]]) -> None:
+        if not replies:
+            return
+        faults = self.faults
+        if not self.paced:
+            if faults.reply_delay_s:
+                time.sleep(faults.reply_delay_s * len(replies))
+            self._endpoint.write(b"".join(self._corrupt(frame) for _, frame in replies))
+            self.stats.replies += len(replies)
+            return
+        t = self._wire_free
+        for device, frame in replies:
+            t += device.return_delay_s + faults.reply_delay_s + len(frame) * self.byte_time_s
+            sleep_until(t)
+            self._endpoint.write(self._corrupt(frame))
+        self._wire_free = t
+        self.stats.replies += len(replies)
+
+    def _corrupt(self, frame: bytes) -> bytes:
+        flip, drop = self.faults.bit_flip_rate, self.faults.drop_rate
+        if not (flip or drop):
+            return frame
+        rng = self._rng
+        out = bytearray()
+        for byte in frame:
+            if rng.random() < drop:
+                continue
+            out.append(byte ^ (1 << rng.randrange(8)) if rng.random() < flip else byte)
+        return bytes(out)
