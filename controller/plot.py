@@ -1,0 +1,72 @@
+# The paper's signal figure from a run log: forces, thresholds and grasp size, modes shaded.
+"""Draws a run as the paper's figures do: mean normal force (blue), f_min (purple dashed),
+f_max (yellow dashed), mean tangential force (green) and the grasp size (red), over time,
+with the controller's mode shaded behind. A bare ``Figure`` renders PNG with matplotlib's
+Agg renderer: no display and no pyplot global state, so it is safe in threads and CI."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from controller.law import Mode
+from controller.runlog import Run, read_run
+
+MODE_COLOURS = {Mode.OPEN: "#dddddd", Mode.GRASP: "#cfe8cf", Mode.RELEASE: "#cfdcf2"}
+
+
+def _mode_spans(t: np.ndarray, modes: tuple[Mode, ...]) -> list[tuple[float, float, Mode]]:
+    """Maximal runs of one mode as (start, end, mode); each cycle lasts until the next."""
+    if not modes:
+        return []
+    ends = np.append(t[1:], t[-1] + (t[-1] - t[-2] if len(t) > 1 else 0.02))
+    spans: list[tuple[float, float, Mode]] = []
+    start = 0
+    for i in range(1, len(modes) + 1):
+        if i == len(modes) or modes[i] is not modes[start]:
+            spans.append((float(t[start]), float(ends[i - 1]), modes[start]))
+            start = i
+    return spans
+
+
+def signal_figure(run: Run, title: str = "") -> Figure:
+    """The figure for ``run`` (forces in N, grasp size in mm, time in s from the first cycle)."""
+    if not run.commands:
+        raise ValueError("the run has no cycles to plot")
+    t = run.time_s - run.time_s[0]
+    fig = Figure(figsize=(9, 5.5), layout="constrained")
+    forces, size = fig.subplots(2, 1, sharex=True, height_ratios=(2, 1))
+    for ax in (forces, size):
+        for start, end, mode in _mode_spans(t, run.modes):
+            ax.axvspan(start, end, color=MODE_COLOURS[mode], linewidth=0)
+    forces.plot(t, run.array("normal_hat_n"), color="tab:blue", label="mean normal force")
+    forces.plot(t, run.array("f_min_n"), "--", color="tab:purple", label="f_min")
+    forces.plot(t, run.array("f_max_n"), "--", color="gold", label="f_max")
+    forces.plot(t, run.array("tangential_hat_n"), color="tab:green",
+                label="mean tangential force")
+    held = np.array([c.hold is not None for c in run.commands])
+    if held.any():
+        forces.plot(t[held], run.array("normal_hat_n")[held], "x", color="black",
+                    label="held (bad input)")
+    forces.set_ylabel("force (N)")
+    handles, _ = forces.get_legend_handles_labels()
+    handles += [Patch(color=c, label=m.value) for m, c in MODE_COLOURS.items()]
+    forces.legend(handles=handles, loc="upper left", fontsize="small", ncols=2)
+    size.plot(t, 1000 * run.array("grasp_size_m"), color="tab:red")
+    size.set_ylabel("grasp size (mm)")
+    size.set_xlabel("time (s)")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_run(log: str | Path, out: str | Path | None = None) -> Path:
+    """Read a run log and write its signal figure as PNG (default: beside it, ``.png``)."""
+    log = Path(log)
+    target = Path(out) if out is not None else log.with_suffix(".png")
+    fig = signal_figure(read_run(log), title=log.name)
+    fig.savefig(target, format="png", dpi=120)
+    return target

@@ -1,0 +1,95 @@
+# The signal figure and `rh8d plot`: the PNG shows the logged signals with the modes shaded.
+"""Checks the figure's data against the log, and the command end to end."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from controller import ControllerParams, ControllerState, Mode, Observation, Request, step
+from controller.cli import main
+from controller.plot import MODE_COLOURS, _mode_spans, signal_figure
+from controller.runlog import RunLogWriter, read_run
+
+PARAMS = ControllerParams(k_grasp_m_per_n=0.02, support_debounce=3)
+
+
+def _observation(normal: float, up: float, request: Request = Request.NONE) -> Observation:
+    tangential = np.zeros((5, 3))
+    tangential[:, 2] = up  # pad z = world z with identity poses
+    return Observation(np.full(5, normal), tangential, np.stack([np.eye(3)] * 5), np.eye(3),
+                       0.02, request)
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Open, grasp (close, contact, hold under load), then a push up releases."""
+    script = [_observation(0.0, 0.0)] * 5 + [_observation(0.0, 0.0, Request.GRASP)]
+    script += [_observation(min(0.05 * i, 1.0), -0.2) for i in range(60)]
+    script += [_observation(1.0, 1.0)] * 30
+    path = tmp_path_factory.mktemp("plot") / "run.mcap"
+    state = ControllerState.initial(PARAMS)
+    with RunLogWriter(path, PARAMS, state) as writer:
+        for i, obs in enumerate(script):
+            state, cmd = step(state, obs, PARAMS)
+            writer.write(100.0 + 0.02 * i, obs, cmd)
+    return path
+
+
+def test_the_run_has_every_mode(log: Path) -> None:
+    modes = read_run(log).modes
+    assert modes[0] is Mode.OPEN and Mode.GRASP in modes and Mode.RELEASE in modes
+
+
+def test_the_figure_draws_the_logged_signals(log: Path) -> None:
+    run = read_run(log)
+    fig = signal_figure(run)
+    forces, size = fig.axes
+    lines = {line.get_label(): line for line in forces.get_lines()}
+    t = run.time_s - run.time_s[0]
+    for label, name in [("mean normal force", "normal_hat_n"), ("f_min", "f_min_n"),
+                        ("f_max", "f_max_n"), ("mean tangential force", "tangential_hat_n")]:
+        x, y = lines[label].get_data()
+        assert np.array_equal(np.asarray(x), t) and np.array_equal(np.asarray(y),
+                                                                    run.array(name))
+    (grasp,) = size.get_lines()
+    assert np.allclose(np.asarray(grasp.get_ydata()), 1000 * run.array("grasp_size_m"))
+    spans = _mode_spans(t, run.modes)
+    assert [m for _, _, m in spans] == [Mode.OPEN, Mode.GRASP, Mode.RELEASE]
+    assert len(forces.patches) == len(size.patches) == len(spans)
+    assert spans[0][0] == 0.0 and spans[-1][1] > t[-1]
+
+
+def test_mode_spans_cover_every_cycle_without_gaps() -> None:
+    t = np.arange(7) * 0.5
+    modes = (Mode.OPEN, Mode.OPEN, Mode.GRASP, Mode.OPEN, Mode.OPEN, Mode.OPEN, Mode.RELEASE)
+    spans = _mode_spans(t, modes)
+    assert spans == [(0.0, 1.0, Mode.OPEN), (1.0, 1.5, Mode.GRASP), (1.5, 3.0, Mode.OPEN),
+                     (3.0, 3.5, Mode.RELEASE)]
+
+
+def test_rh8d_plot_writes_a_png(log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                ) -> None:
+    out = tmp_path / "figure.png"
+    assert main(["plot", str(log), "-o", str(out)]) == 0
+    assert capsys.readouterr().out.strip() == str(out)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    image = imread(out)
+    assert image.shape[0] > 400 and image.shape[1] > 700
+    grasp_shade = np.array([int(MODE_COLOURS[Mode.GRASP][i:i + 2], 16) / 255 for i in (1, 3, 5)])
+    assert (np.abs(image[..., :3] - grasp_shade).max(axis=-1) < 0.01).sum() > 1000
+
+
+def test_rh8d_plot_defaults_to_a_png_beside_the_log(log: Path) -> None:
+    assert main(["plot", str(log)]) == 0
+    assert log.with_suffix(".png").is_file()
+
+
+def test_rh8d_plot_reports_a_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "junk.mcap").write_text("not a log")
+    assert main(["plot", str(tmp_path / "junk.mcap")]) == 1
+    assert "not an MCAP file" in capsys.readouterr().err
+    assert main(["plot", str(tmp_path / "missing.mcap")]) == 1
