@@ -8,8 +8,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rh8d import description as desc
+from rh8d.calibration import DEFAULT_CURRENT_LIMIT_MA
 from rh8d.virtual import objects
-from rh8d.virtual.world import TABLE_TOP_Z, TIMESTEP_S, World, WorldError
+from rh8d.virtual.world import STALL_CURRENT_MA, TABLE_TOP_Z, TIMESTEP_S, World, WorldError
 from synergy.kinematics import fingertip_frames
 
 #: A top grasp: fingers along world +x, palm facing down (base y up).
@@ -146,9 +147,29 @@ def test_model_pad_frames_match_forward_kinematics(
     np.testing.assert_allclose(rot, fk_rot, atol=1e-6)
 
 
-def test_stall_force_at_a_pad_is_that_of_the_real_hand() -> None:
+def test_pad_force_at_the_default_current_limit_is_that_of_the_real_hand() -> None:
+    at_default_limit = DEFAULT_CURRENT_LIMIT_MA / STALL_CURRENT_MA
     for finger in ("thumb", "index", "middle"):
-        assert 10.0 <= _WORLD.stall_pad_force(finger, 0.5) <= 16.0
+        assert 10.0 <= _WORLD.stall_pad_force(finger, 0.5) * at_default_limit <= 15.0
+
+
+def test_effort_fraction_caps_the_actuator_torque_and_zero_makes_it_limp() -> None:
+    world = World("cotton_ball")
+    full = world.actuator_force_limits()
+    world.set_effort_fractions(np.full(8, 0.25))
+    world.set_actuator_targets(world.actuator_ranges()[1])
+    world.step(2)
+    np.testing.assert_allclose(world.actuator_force_limits(), full * 0.25)
+    assert np.all(np.abs(world.actuator_forces()) <= full * 0.25 + 1e-9)
+    assert np.any(np.abs(world.actuator_forces()) > full * 0.2)
+    world.step(_steps(1.0))
+    world.set_effort_fractions(np.zeros(8))
+    start = world.actuator_positions()
+    world.step(_steps(0.5))
+    np.testing.assert_array_equal(world.actuator_forces(), np.zeros(8))
+    np.testing.assert_allclose(world.actuator_positions(), start, atol=0.01)
+    with pytest.raises(WorldError, match="0..1"):
+        world.set_effort_fractions(np.full(8, 1.5))
 
 
 def test_person_pushes_and_holds_the_object() -> None:

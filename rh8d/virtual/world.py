@@ -6,12 +6,14 @@ Model choices, each documented here because no datasheet gives them:
 * **Coupling.** Each flexion actuator drives its finger's proximal joint; the medial and
   distal joints follow through stiff equality constraints in the proportional map of
   ``FINGER_COUPLING`` / ``THUMB_COUPLING``; the little finger follows the ring finger.
-* **Strength.** Each finger is an MX-class servo (stall torque ``SERVO_STALL_TORQUE_NM``
-  = 2.5 N m) reeling a tendon; the transmission and tendon friction are lumped into
-  ``FLEXION_TRANSMISSION`` = 0.6, so the flexion coordinate sees at most 1.5 N m. With the
-  coupling's lever arms that is about 12 N at a fingertip pad of a half-closed finger
-  (see :func:`World.stall_pad_force`), inside the 10-15 N the real RH8D gives. A position
-  actuator saturates at this force range (the servo's current limit) after
+* **Strength.** Each finger is an MX-28-class servo (stall torque
+  ``SERVO_STALL_TORQUE_NM`` = 2.5 N m at ``STALL_CURRENT_MA`` = 1.4 A, 12 V) reeling a
+  tendon; the spool ratio and tendon friction are lumped into ``FLEXION_TRANSMISSION``
+  = 0.8, so the flexion coordinate sees at most 2.0 N m. With the coupling's lever arms
+  that is 16-20 N at the pad of a half-closed finger at full stall current (see
+  :meth:`World.stall_pad_force`), and 11-14 N at the firmware's default current limit of
+  1000 mA (:meth:`World.set_effort_fractions`), inside the 10-15 N the real RH8D gives.
+  A position actuator saturates at its force range (the current limit) after
   ``STALL_ERROR_RAD`` of position error, so the grip force follows from how far the target
   overshoots the contact (DESIGN.md B3).
 * **Arm.** The hand's base body has a free joint welded to a mocap body, the arm flange:
@@ -64,7 +66,8 @@ DEFAULT_FLANGE_POS = (0.0, -0.25, 0.35)
 DEFAULT_FLANGE_QUAT = (1.0, 0.0, 0.0, 0.0)
 
 SERVO_STALL_TORQUE_NM = 2.5
-FLEXION_TRANSMISSION = 0.6
+STALL_CURRENT_MA = 1400.0
+FLEXION_TRANSMISSION = 0.8
 #: Position error at which a servo reaches its current limit (like an MX P gain of ~32).
 STALL_ERROR_RAD = 0.15
 #: Servo damping as a fraction of critical damping of the coupled finger.
@@ -349,6 +352,7 @@ class World:
         self._vadr = np.array([m.jnt_dofadr[j] for j in jid])
         self._ctrl_lo = m.actuator_ctrlrange[:, 0].copy()
         self._ctrl_hi = m.actuator_ctrlrange[:, 1].copy()
+        self._stall: FloatArray = np.array(m.actuator_forcerange[:, 1])
         self._object_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
         self._base_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")
         self._mocap = int(m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
@@ -396,6 +400,7 @@ class World:
             self._build()
         else:
             mujoco.mj_resetData(self.model, self.data)
+            self.set_effort_fractions(np.ones(8))
             self._push = np.zeros(3)
             self._hold = None
         pos = (np.array([*DEFAULT_OBJECT_XY, TABLE_TOP_Z + spec.half_height]) if position is None
@@ -460,8 +465,23 @@ class World:
         return np.array(self.data.actuator_force)
 
     def actuator_force_limits(self) -> FloatArray:
-        """Each actuator's stall torque, N m."""
+        """Each actuator's present torque limit, N m (its stall torque times its effort)."""
         return np.array(self.model.actuator_forcerange[:, 1])
+
+    def stall_torques(self) -> FloatArray:
+        """Each actuator's full stall torque, N m (at ``STALL_CURRENT_MA``)."""
+        return self._stall.copy()
+
+    def set_effort_fractions(self, fractions: Vec) -> None:
+        """Limit each actuator to a fraction 0..1 of its stall torque (0 = torque off, limp).
+
+        This is the servo's current limit times its torque limit, over its stall current.
+        """
+        frac = _as_array(fractions, (8,), "effort fractions")
+        if np.any(frac < 0) or np.any(frac > 1):
+            raise WorldError(f"effort fractions must lie in 0..1, got {frac}")
+        limit = self._stall * frac
+        self.model.actuator_forcerange[:] = np.stack([-limit, limit], axis=1)
 
     def actuator_ranges(self) -> tuple[FloatArray, FloatArray]:
         """Lower and upper bounds of the actuator coordinates, radians."""
@@ -636,7 +656,7 @@ class World:
         return in_pads
 
     def stall_pad_force(self, finger: str = "index", closure: float = 0.5) -> float:
-        """Pad-normal force (N) a finger's stalled actuator presses at a closure fraction.
+        """Pad-normal force (N) a finger's actuator presses at full stall at a closure fraction.
 
         Virtual work through the coupling: the flexion coordinate's torque equals the pad
         force times the pad normal's lever, d(pad position)/d(coordinate) . normal.
