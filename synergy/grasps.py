@@ -8,18 +8,20 @@ flexion 0..1.57 rad); thumb adduction in radians (+0.785 = full opposition).
 
 Rules (nominal family, before variation):
 
-- **tripod** (thumb, index, middle): thumb fully opposed, adduction 0.785 -> 0.685;
-  thumb flexion 0 -> 0.5 and index flexion 0 -> 0.6 of range; the middle finger closes
+- **tripod** (thumb, index, middle): thumb opposed, adduction 0.785 -> 0.585;
+  thumb flexion 0 -> 0.45 and index flexion 0 -> 0.65 of range; the middle finger closes
   with the index (index angle + 0.05 rad) so its pad sits beside the index pad; ring and
   little curl along with the middle (middle angle + 0.10 rad).
-- **pinch** (thumb, index): thumb adduction 0.785 -> 0.735; thumb 0 -> 0.55 and index
-  0 -> 0.6 of range; middle, ring and little stay open (0.05 rad, relaxed).
+- **pinch** (thumb, index): the thumb comes further toward the index tip, adduction
+  0.785 -> 0.485; thumb 0 -> 0.4 and index 0 -> 0.6 of range; middle, ring and little stay open (0.05 rad, relaxed).
 - **lateral tripod** (thumb, index, middle): the thumb swings toward the side of the index
   as the hand closes (adduction 0.785 -> 0.335), thumb 0 -> 0.4 and index 0 -> 0.7 of
   range; the middle finger curls deeper than the index (index angle + 0.35 c rad) and
   props the object from the side; ring and little are curled out of the way
   (0.9 + 0.4 c rad).
 
+In all three the thumb and index pads face each other (the angle between each pad normal
+and the line to the other pad is under 60 degrees) from 50 mm down to 20 mm.
 Each family is used only where its grasp size falls monotonically with ``c``. A sample
 draws a target size uniformly, inverts the nominal family for ``c``, then adds the
 variation a person's teleoperation would have: thumb adduction +-0.03 rad, independent
@@ -54,11 +56,11 @@ _THUMB_ADDUCTION, _THUMB_CLOSURE, _INDEX_CLOSURE, _MIDDLE, _RING = 2, 3, 4, 5, 6
 
 
 def _tripod(c: FloatArray, e: FloatArray) -> FloatArray:
-    index = 0.6 * c * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX
+    index = 0.65 * c * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX
     middle = index + 0.05 + e[:, _MIDDLE]
     return np.stack([
-        0.785 - 0.10 * c + e[:, _THUMB_ADDUCTION],
-        0.5 * c * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
+        0.785 - 0.20 * c + e[:, _THUMB_ADDUCTION],
+        0.45 * c * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
         index,
         middle,
         middle + 0.10 + e[:, _RING],
@@ -67,8 +69,8 @@ def _tripod(c: FloatArray, e: FloatArray) -> FloatArray:
 
 def _pinch(c: FloatArray, e: FloatArray) -> FloatArray:
     return np.stack([
-        0.785 - 0.05 * c + e[:, _THUMB_ADDUCTION],
-        0.55 * c * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
+        0.785 - 0.30 * c + e[:, _THUMB_ADDUCTION],
+        0.4 * c * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
         0.6 * c * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX,
         0.05 + e[:, _MIDDLE],
         0.05 + e[:, _RING],
