@@ -1,0 +1,305 @@
+# The FTS3 driver against the virtual FTS3 board through a real pty, byte for byte.
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+import serial
+from serial.tools.list_ports_common import ListPortInfo
+
+from fts3 import (
+    FTS3,
+    CommandError,
+    FTS3Error,
+    FTS3TimeoutError,
+    RejectReason,
+    StaleStreamError,
+    find_fts3_port,
+    fts3_ports,
+)
+from rh8d.virtual.fts3_board import (
+    DroppedLines,
+    EmptySensor,
+    GarbageBytes,
+    StalledStream,
+    TornLines,
+    VirtualFTS3Board,
+)
+from rh8d.virtual.pty import PtyEndpoint
+
+
+def ramp(k: int) -> np.ndarray:
+    """Forces that identify frame k (whole millinewtons, so they survive the wire)."""
+    return np.full((5, 3), k / 1000.0) + np.arange(15).reshape(5, 3) / 1000.0
+
+
+@pytest.fixture
+def manual() -> Iterator[tuple[VirtualFTS3Board, FTS3]]:
+    """A board that sends a line only on emit(), and a driver patient enough for that."""
+    with (
+        VirtualFTS3Board(paced=False) as board,
+        FTS3(board.path, stale_after_s=2.0) as sensors,
+    ):
+        yield board, sensors
+
+
+def test_paced_stream_rate_follows_the_period_and_no_frame_is_lost() -> None:
+    with (
+        VirtualFTS3Board(force_source=lambda t: np.full((5, 3), -t)) as board,
+        FTS3(board.path) as sensors,
+    ):
+        sensors.enable_time()
+        stream = sensors.frames()
+        got = [next(stream) for _ in range(50)]
+        rate = sensors.stats.rate_hz
+        sensors.set_period(40)
+        slow = [next(stream) for _ in range(15)][-10:]
+        stats = sensors.stats
+    times = np.array([f.board_time_s for f in got], dtype=float)
+    np.testing.assert_allclose(np.diff(times), 0.02, atol=1e-9)  # consecutive: none lost
+    assert 45.0 < rate < 55.0
+    np.testing.assert_allclose(np.diff([f.board_time_s for f in slow]), 0.04, atol=1e-9)
+    assert board.period_s == 0.04
+    np.testing.assert_allclose(got[-1].forces_n, -times[-1], atol=0.0005)
+    assert stats.dropped == 0 and stats.timestamp_gaps == 0 and stats.rejects == 0
+    host = np.array([f.host_time_s for f in got])
+    assert abs(np.median(np.diff(host)) - 0.02) < 0.002  # paced to deadlines, no drift
+
+
+def test_every_frame_arrives_in_order_while_the_consumer_keeps_up(
+    manual: tuple[VirtualFTS3Board, FTS3],
+) -> None:
+    board, sensors = manual
+    stream = sensors.frames()
+    received = []
+    for k in range(300):
+        board.emit(ramp(k))
+        received.append(next(stream))
+    for k, frame in enumerate(received):
+        np.testing.assert_allclose(frame.forces_n, ramp(k), atol=1e-12)
+    assert sensors.stats.frames == 300 and sensors.stats.dropped == 0
+
+
+def test_a_slow_consumer_loses_the_oldest_frames_and_they_are_counted() -> None:
+    with VirtualFTS3Board(paced=False) as board, FTS3(board.path, queue_size=10) as sensors:
+        stream = sensors.frames()
+        for k in range(40):
+            board.emit(ramp(k))
+        deadline = time.monotonic() + 2.0
+        while sensors.stats.frames < 40 and time.monotonic() < deadline:
+            time.sleep(0.005)
+        kept = [next(stream) for _ in range(10)]
+        assert sensors.stats.dropped == 30
+    for k, frame in zip(range(30, 40), kept, strict=True):
+        np.testing.assert_allclose(frame.forces_n, ramp(k), atol=1e-12)
+
+
+def test_every_command_round_trips(manual: tuple[VirtualFTS3Board, FTS3]) -> None:
+    board, sensors = manual
+    assert sensors.get_version() == "FTS3 virtual board 1.0"
+    sensors.enable_time()
+    assert board.timestamps
+    sensors.set_epoch(1000.5)
+    board.emit()
+    assert sensors.wait_frame(1.0).board_time_s == pytest.approx(1000.5, abs=1e-9)
+    board.emit()
+    assert sensors.wait_frame(1.0).board_time_s == pytest.approx(1000.52, abs=1e-9)
+    sensors.disable_time()
+    board.emit()
+    assert sensors.wait_frame(1.0).board_time_s is None
+    sensors.set_period(25)
+    assert board.period_s == 0.025
+    sensors.pause()
+    assert board.paused and board.emit() is None
+    sensors.resume()
+    assert not board.paused and board.emit() is not None
+    assert sensors.stats.replies == 7
+    with pytest.raises(ValueError):
+        sensors.set_period(19)
+
+
+def test_board_calibrate_zeroes_the_present_load() -> None:
+    load = np.full((5, 3), -1.5)
+    bias = np.array([0.1, -0.2, 0.3])
+    with (
+        VirtualFTS3Board(paced=False, force_source=load, bias_n=bias) as board,
+        FTS3(board.path, stale_after_s=2.0) as sensors,
+    ):
+        board.emit()
+        np.testing.assert_allclose(sensors.wait_frame(1.0).forces_n, load + bias)
+        sensors.calibrate()
+        np.testing.assert_allclose(board.tare_n, load + bias)
+        board.set_force_source(np.full((5, 3), -2.0))
+        board.emit()
+        np.testing.assert_allclose(sensors.wait_frame(1.0).forces_n, -0.5, atol=1e-9)
+
+
+def test_software_tare_subtracts_the_mean_of_n_frames() -> None:
+    with (
+        VirtualFTS3Board(bias_n=[[0.2, -0.1, 0.05]], noise_n=0.01, seed=3) as board,
+        FTS3(board.path) as sensors,
+    ):
+        offsets = sensors.tare(20)
+        np.testing.assert_allclose(offsets, np.tile([0.2, -0.1, 0.05], (5, 1)), atol=0.01)
+        after = np.stack([sensors.wait_frame(1.0).forces_n for _ in range(20)])
+        assert abs(after.mean()) < 0.005 and np.abs(after).max() < 0.05
+        sensors.calibrate()  # a board tare replaces the software one
+        board_tared = sensors.wait_frame(1.0)
+        assert np.abs(board_tared.forces_n).max() < 0.05
+
+
+def test_stalled_stream_is_detected_and_the_gap_counted() -> None:
+    with VirtualFTS3Board() as board, FTS3(board.path, stale_after_s=0.1) as sensors:
+        sensors.enable_time()
+        sensors.wait_frame(1.0)
+        board.inject(StalledStream(0.4))
+        start = time.monotonic()
+        with pytest.raises(StaleStreamError):
+            while True:
+                sensors.wait_frame(1.0)
+        assert time.monotonic() - start < 0.3
+        assert sensors.stats.stale
+        time.sleep(0.35)
+        frame = sensors.wait_frame(1.0)
+        stats = sensors.stats
+    assert not stats.stale and frame.age_s() < 0.1
+    assert stats.timestamp_gaps == 1 and 15 <= stats.missed_frames <= 22
+
+
+def test_recovery_after_torn_dropped_and_garbage_lines(
+    manual: tuple[VirtualFTS3Board, FTS3],
+) -> None:
+    board, sensors = manual
+    sensors.enable_time()
+    stream = sensors.frames()
+    board.emit(ramp(0))
+    board.inject(TornLines(1))
+    board.emit(ramp(1))  # torn: its tail never leaves the board
+    board.inject(GarbageBytes(b"\x00\xff\x13garbage\xfe"))
+    board.emit(ramp(2))  # glued to the torn line and the garbage, still recovered
+    board.inject(DroppedLines(2))
+    board.emit(ramp(3))
+    board.emit(ramp(4))
+    board.inject(GarbageBytes(b"junk\xff\n\x01"))
+    board.emit(ramp(5))  # a garbage line, then garbage glued to the front of this one
+    board.emit(ramp(6))
+    got = [next(stream) for _ in range(4)]
+    for k, frame in zip([0, 2, 5, 6], got, strict=True):
+        np.testing.assert_allclose(frame.forces_n, ramp(k), atol=1e-12)
+        assert frame.board_time_s == pytest.approx(0.02 * k, abs=1e-9)
+    stats = sensors.stats
+    assert stats.rejects_by_reason == {RejectReason.TORN: 1, RejectReason.GARBAGE: 2}
+    assert stats.timestamp_gaps == 2 and stats.missed_frames == 3
+    assert stats.frames == 4
+
+
+def test_empty_sensor_reads_as_absent_for_its_frames(
+    manual: tuple[VirtualFTS3Board, FTS3],
+) -> None:
+    board, sensors = manual
+    stream = sensors.frames()
+    board.inject(EmptySensor(3, frames=2))
+    for _ in range(3):
+        board.emit(np.ones((5, 3)))
+    first, second, third = (next(stream) for _ in range(3))
+    for frame in (first, second):
+        assert np.isnan(frame.forces_n[3]).all()
+        np.testing.assert_array_equal(np.delete(frame.forces_n, 3, axis=0), 1.0)
+    np.testing.assert_array_equal(third.forces_n, 1.0)
+
+
+def test_wait_frame_returns_the_newest_and_times_out_without_one(
+    manual: tuple[VirtualFTS3Board, FTS3],
+) -> None:
+    board, sensors = manual
+    assert sensors.latest() is None
+    with pytest.raises(FTS3TimeoutError):
+        sensors.wait_frame(0.05)
+    for k in range(3):
+        board.emit(ramp(k))
+    time.sleep(0.05)
+    np.testing.assert_allclose(sensors.wait_frame(1.0).forces_n, ramp(2))  # newest, no backlog
+    with pytest.raises(FTS3TimeoutError):
+        sensors.wait_frame(0.05)  # nothing new since
+    latest = sensors.latest()
+    assert latest is not None and 0.05 < latest.age_s() < 1.0
+
+
+def test_a_refused_command_raises_command_error() -> None:
+    """A board that answers #ERR: a real pty served by a tiny responder."""
+    with PtyEndpoint() as endpoint:
+        stop = threading.Event()
+
+        def refuse() -> None:
+            while not stop.is_set():
+                if endpoint.read(timeout=0.02):
+                    endpoint.write(b"#ERR busy\r\n")
+
+        responder = threading.Thread(target=refuse)
+        responder.start()
+        try:
+            with FTS3(endpoint.path) as sensors, pytest.raises(CommandError, match="#ERR busy"):
+                sensors.calibrate()
+        finally:
+            stop.set()
+            responder.join()
+
+
+def test_a_command_without_reply_times_out() -> None:
+    port = serial.serial_for_url("loop://", timeout=0.05)  # echoes: no '#' reply ever comes
+    with FTS3(port, command_timeout_s=0.1) as sensors, pytest.raises(FTS3TimeoutError):
+        sensors.get_version()
+    assert sensors.stats.notices == 1  # the echo surfaced as a notice, not a crash
+    assert port.is_open  # a port passed in belongs to the caller
+    port.close()
+
+
+def test_open_and_close_errors_are_typed() -> None:
+    with pytest.raises(FTS3Error, match="cannot open"):
+        FTS3("/dev/does-not-exist-fts3")
+    with VirtualFTS3Board() as board:
+        sensors = FTS3(board.path)
+        sensors.wait_frame(1.0)
+        ended = threading.Event()
+
+        def consume() -> None:
+            for _ in sensors.frames():
+                pass
+            ended.set()
+
+        consumer = threading.Thread(target=consume)
+        consumer.start()
+        time.sleep(0.05)
+        sensors.close()
+        sensors.close()
+        consumer.join(1.0)
+        assert ended.is_set()
+        with pytest.raises(FTS3Error, match="closed"):
+            sensors.wait_frame(0.1)
+
+
+def _port(
+    device: str, vid: int, pid: int, location: str | None, serial_number: str = ""
+) -> ListPortInfo:
+    info = ListPortInfo(device, skip_link_detection=True)
+    info.vid, info.pid, info.location, info.serial_number = vid, pid, location, serial_number
+    return info
+
+
+def test_discovery_picks_ftdi_interface_b() -> None:
+    ports = [
+        _port("/dev/ttyUSB0", 0x0403, 0x6010, "1-1.2:1.0"),  # interface A: the servo bus
+        _port("/dev/ttyUSB1", 0x0403, 0x6010, "1-1.2:1.1"),  # interface B: the sensors
+        _port("/dev/ttyUSB2", 0x0403, 0x6001, "1-1.3:1.1"),  # another FTDI chip
+        _port("/dev/cu.usbserial-FT7B", 0x0403, 0x6010, None, "FT7B"),  # FTDI's macOS driver
+        _port("/dev/cu.usbserial-FT7A", 0x0403, 0x6010, None, "FT7A"),
+    ]
+    assert fts3_ports(ports) == ["/dev/cu.usbserial-FT7B", "/dev/ttyUSB1"]
+    assert find_fts3_port(ports[:3]) == "/dev/ttyUSB1"
+    with pytest.raises(FTS3Error, match="found none"):
+        find_fts3_port(ports[:1])
+    with pytest.raises(FTS3Error, match="found /dev/cu"):
+        find_fts3_port(ports)

@@ -1,0 +1,146 @@
+# Tests of fts3.geometry: conventions as settings, decomposition, software tare.
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pydantic
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from fts3 import (
+    FingertipForces,
+    ForceFrame,
+    SensorConvention,
+    SensorSettings,
+    apply_tare,
+    decompose,
+    pad_from_sensor,
+    sensor_from_pad,
+    tare_offsets,
+)
+
+conventions = st.builds(
+    SensorConvention,
+    normal_axis=st.sampled_from([0, 1, 2]),
+    pressing_sign=st.sampled_from([-1, 1]),
+    tangent_signs=st.tuples(st.sampled_from([-1, 1]), st.sampled_from([-1, 1])),
+)
+sensor_settings = st.builds(
+    SensorSettings, sensors=st.lists(conventions, min_size=5, max_size=5).map(tuple)
+)
+forces = hnp.arrays(np.float64, (5, 3), elements=st.floats(-50, 50))
+
+
+@settings(max_examples=100, deadline=None)
+@given(sensor_settings, forces)
+def test_pad_frame_mapping_is_a_signed_permutation(conv: SensorSettings, raw: np.ndarray) -> None:
+    pad = pad_from_sensor(raw, conv)
+    np.testing.assert_array_equal(sensor_from_pad(pad, conv), raw)
+    np.testing.assert_allclose(np.linalg.norm(pad, axis=1), np.linalg.norm(raw, axis=1))
+
+
+@settings(max_examples=100, deadline=None)
+@given(sensor_settings, forces)
+def test_normal_is_compression_positive_under_any_convention(
+    conv: SensorSettings, raw: np.ndarray
+) -> None:
+    parts = decompose(raw, conv)
+    for i, sensor in enumerate(conv.sensors):
+        assert parts.normal_n[i] == sensor.pressing_sign * raw[i, sensor.normal_axis]
+    assert (parts.tangential_n[:, 0] == 0).all()
+    pad = pad_from_sensor(raw, conv)
+    np.testing.assert_array_equal(parts.tangential_n[:, 1:], pad[:, 1:])
+
+
+def test_defaults_pressing_makes_raw_x_negative_and_normal_positive() -> None:
+    raw = np.zeros((5, 3))
+    raw[1] = [-2.0, 0.3, -0.1]  # the object pushes the index pad inwards and shears it
+    parts = decompose(ForceFrame(None, 0.0, raw))
+    assert parts.normal_n[1] == 2.0
+    np.testing.assert_array_equal(parts.tangential_n[1], [0.0, 0.3, -0.1])
+    assert parts.tangential_magnitude_n[1] == pytest.approx(math.hypot(0.3, 0.1))
+    np.testing.assert_array_equal(pad_from_sensor(raw), raw)  # sensor frame = pad frame
+
+
+def test_vendor_z_normal_convention() -> None:
+    vendor = SensorSettings(sensors=(SensorConvention(normal_axis=2),) * 5)
+    raw = np.zeros((5, 3))
+    raw[0] = [0.4, -0.2, -1.5]
+    parts = decompose(raw, vendor)
+    assert parts.normal_n[0] == 1.5
+    np.testing.assert_array_equal(parts.tangential_n[0], [0.0, 0.4, -0.2])
+
+
+def test_absent_axes_stay_absent_and_never_mix() -> None:
+    raw = np.full((5, 3), math.nan)
+    raw[2] = [math.nan, math.nan, -0.8]  # a Z-only sensor
+    raw[3] = [-1.0, 0.1, 0.2]
+    default = decompose(raw)
+    assert math.isnan(default.normal_n[2]) and math.isnan(default.normal_n[0])
+    np.testing.assert_array_equal(default.tangential_n[2], [0.0, math.nan, -0.8])
+    assert np.isnan(default.tangential_n[0]).all()
+    assert default.normal_n[3] == 1.0
+    vendor = decompose(raw, SensorSettings(sensors=(SensorConvention(normal_axis=2),) * 5))
+    assert vendor.normal_n[2] == pytest.approx(0.8)
+    assert np.isnan(vendor.tangential_n[2]).all()
+
+
+def test_decompose_refuses_wrong_shape() -> None:
+    with pytest.raises(ValueError):
+        decompose(np.zeros((3, 5)))
+    with pytest.raises(ValueError):
+        FingertipForces(normal_n=np.zeros(4), tangential_n=np.zeros((5, 3)))
+
+
+def test_settings_load_from_json(tmp_path: Path) -> None:
+    custom = SensorSettings(
+        sensors=(
+            SensorConvention(normal_axis=2, pressing_sign=1, tangent_signs=(-1, 1)),
+            *(SensorConvention(),) * 4,
+        ),
+        max_abs_n=35.0,
+    )
+    path = tmp_path / "sensors.json"
+    path.write_text(custom.model_dump_json(indent=2))
+    assert SensorSettings.load(path) == custom
+    assert SensorSettings.load(path).sensors[0].columns() == (2, 0, 1)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        '{"sensors": [{"normal_axis": 0}]}',  # four sensors missing
+        '{"max_abs_n": -1}',
+        '{"sensors": [' + ",".join(['{"pressing_sign": 0}'] * 5) + "]}",
+        '{"sensors": [' + ",".join(['{"normal_axis": 3}'] * 5) + "]}",
+        '{"max_abs_newtons": 30}',  # a typo is an error, not a silent default
+    ],
+)
+def test_bad_settings_files_are_refused(tmp_path: Path, text: str) -> None:
+    path = tmp_path / "bad.json"
+    path.write_text(text)
+    with pytest.raises(pydantic.ValidationError):
+        SensorSettings.load(path)
+
+
+def test_software_tare_averages_and_skips_absent_axes() -> None:
+    first = np.full((5, 3), 0.1)
+    second = np.full((5, 3), 0.3)
+    second[4] = math.nan  # the little sensor vanished in one frame
+    first[3] = math.nan
+    second[3] = math.nan  # and ring was never there
+    frames = [ForceFrame(None, 0.0, first), ForceFrame(None, 0.02, second)]
+    offsets = tare_offsets(frames)
+    np.testing.assert_allclose(offsets[:3], 0.2)
+    np.testing.assert_array_equal(offsets[3], 0.0)
+    np.testing.assert_allclose(offsets[4], 0.1)
+    tared = apply_tare(frames[1], offsets)
+    np.testing.assert_allclose(tared.forces_n[0], 0.1)
+    assert np.isnan(tared.forces_n[3:]).all()
+    assert tared.host_time_s == 0.02
+    with pytest.raises(ValueError):
+        tare_offsets([])
