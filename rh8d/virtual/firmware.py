@@ -208,8 +208,16 @@ class Firmware:
         return Reply(code | (ALERT_BIT if self.hardware_error() else 0), params)
 
     def execute(self, instruction: int, params: bytes, *, broadcast: bool = False) -> Reply:
-        """Carry out one instruction addressed to this device (or to all, ``broadcast``)."""
+        """Carry out one instruction addressed to this device (or to all, ``broadcast``).
+
+        The reply describes the device after the instruction, except for REBOOT, which a
+        servo answers before it restarts.
+        """
         with self.registers.lock:
+            if instruction == Instruction.REBOOT and not params:
+                reply = self.status(0)
+                self._reset(range(EEPROM_END, self.registers.size))
+                return reply
             try:
                 code, data = self._execute(instruction, params, broadcast)
             except ProtocolError:
@@ -228,7 +236,7 @@ class Firmware:
         if instruction in (Instruction.ACTION, Instruction.REBOOT):
             if params:
                 raise ProtocolError("ACTION and REBOOT take no parameters")
-            return (self._action() if instruction == Instruction.ACTION else self._reboot()), b""
+            return self._action(), b""
         if instruction == Instruction.FACTORY_RESET:
             return self._factory_reset(params, broadcast), b""
         if instruction == Instruction.CLEAR:
@@ -302,10 +310,6 @@ class Firmware:
                 self.registers.set(f, self.registers.defaults.get(f.name, 0))
         self._registered = None
         self._set_registered(False)
-
-    def _reboot(self) -> int:
-        self._reset(range(EEPROM_END, self.registers.size))
-        return 0
 
     def _factory_reset(self, params: bytes, broadcast: bool) -> int:
         if len(params) != 1:

@@ -1,0 +1,496 @@
+# Tests of the virtual servo bus: encoded packets on a real pty, replies checked byte for byte.
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+
+import pytest
+import serial
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rh8d import protocol as p
+from rh8d.control_table import ACTUATOR_MODEL_NUMBER, MAIN_BOARD_MODEL_NUMBER
+from rh8d.errors import HardwareFault
+from rh8d.protocol import BROADCAST_ID, Decoder, Instruction, StatusError, StatusPacket
+from rh8d.virtual import Faults, VirtualHand
+from rh8d.virtual.firmware import ACTUATOR_DEFAULTS, ActuatorFirmware
+from rh8d.virtual.plant import (
+    NO_LOAD_SPEED_TICKS_S,
+    KinematicPlant,
+    ServoCommand,
+    ServoReading,
+    ThermalModel,
+)
+
+ACTUATOR_IDS = list(range(31, 39))
+ALERT = p.ALERT_BIT
+PING_PARAMS = ACTUATOR_MODEL_NUMBER.to_bytes(2, "little") + b"\x01"
+QUIET_S = 0.03  # no reply within this long means none is coming (unpaced replies take < 1 ms)
+
+
+class Link:
+    """The host end: pyserial on the hand's control port."""
+
+    def __init__(self, port: str) -> None:
+        self.serial = serial.Serial(port, 1_000_000, timeout=0.5)
+
+    def send(self, packet: bytes) -> None:
+        self.serial.reset_input_buffer()
+        self.serial.write(packet)
+
+    def raw(self, size: int) -> bytes:
+        return bytes(self.serial.read(size))
+
+    def quiet(self) -> bool:
+        """Nothing more arrives."""
+        time.sleep(QUIET_S)
+        return bool(self.serial.in_waiting == 0)
+
+    def exchange(self, packet: bytes, *expected: bytes) -> None:
+        """Send ``packet``; the replies are exactly ``expected``, then silence."""
+        self.send(packet)
+        want = b"".join(expected)
+        assert self.raw(len(want)) == want
+        assert self.quiet()
+
+    def status(self, packet: bytes) -> StatusPacket:
+        """Send ``packet`` and decode its one reply."""
+        self.send(packet)
+        decoder = Decoder()
+        deadline = time.monotonic() + 0.5
+        while time.monotonic() < deadline:
+            for event in decoder.feed(self.serial.read(self.serial.in_waiting or 1)):
+                assert isinstance(event, StatusPacket), event
+                return event
+        raise AssertionError("no reply")
+
+    def read(self, id: int, address: int, size: int, *, signed: bool = False) -> int:
+        reply = self.status(p.encode_read(id, address, size))
+        assert reply.error & 0x7F == 0, reply
+        return int.from_bytes(reply.params, "little", signed=signed)
+
+
+@pytest.fixture
+def hand() -> Iterator[VirtualHand]:
+    """Unpaced, no FTS3 board, servos advanced only by the test (deterministic)."""
+    with VirtualHand(paced=False, sensors=False, external_clock=True) as h:
+        yield h
+
+
+@pytest.fixture
+def link(hand: VirtualHand) -> Iterator[Link]:
+    port = Link(hand.control_port)
+    yield port
+    port.serial.close()
+
+
+def ok(id: int, params: bytes = b"") -> bytes:
+    return p.encode_status(id, 0, params)
+
+
+def err(id: int, code: int) -> bytes:
+    return p.encode_status(id, code)
+
+
+def u16(value: int) -> bytes:
+    return value.to_bytes(2, "little", signed=value < 0)
+
+
+# Instructions and their replies.
+
+
+def test_ping_answers_model_number_and_firmware(hand: VirtualHand, link: Link) -> None:
+    link.exchange(p.encode_ping(30), ok(30, u16(MAIN_BOARD_MODEL_NUMBER) + b"\x01"))
+    for id in ACTUATOR_IDS:
+        link.exchange(p.encode_ping(id), ok(id, PING_PARAMS))
+    link.exchange(p.encode_ping(39))  # nobody there: silence
+
+
+def test_broadcast_ping_answers_every_device_in_id_order(link: Link) -> None:
+    link.exchange(
+        p.encode_ping(BROADCAST_ID),
+        ok(30, u16(MAIN_BOARD_MODEL_NUMBER) + b"\x01"),
+        *(ok(id, PING_PARAMS) for id in ACTUATOR_IDS),
+    )
+
+
+def test_read_returns_the_register_bytes(hand: VirtualHand, link: Link) -> None:
+    memory = bytes(hand.servo(36).registers.memory)
+    link.exchange(p.encode_read(36, 30, 40), ok(36, memory[30:70]))
+    hand.servo(30).registers.write(94, 2, 1234)  # the palm IR sensor sees something
+    link.exchange(p.encode_read(30, 94, 2), ok(30, u16(1234)))
+
+
+def test_write_stores_and_a_goal_write_switches_torque_on(hand: VirtualHand, link: Link) -> None:
+    regs = hand.servo(35).registers
+    assert regs.read(24, 1) == 0
+    link.exchange(p.encode_write(35, 30, u16(2000) + u16(300)), ok(35))
+    assert (regs.read(30, 2), regs.read(32, 2), regs.read(24, 1)) == (2000, 300, 1)
+    link.exchange(p.encode_write(35, 26, bytes([1, 2, 3])), ok(35))  # D, I, P together
+    assert bytes(regs.memory[26:29]) == bytes([1, 2, 3])
+
+
+@pytest.mark.parametrize(
+    ("packet", "code"),
+    [
+        (p.encode_instruction(36, 0x44), StatusError.INSTRUCTION),  # type: ignore[arg-type]
+        (p.encode_instruction(36, Instruction.FAST_SYNC_READ, b"\x1e\x00\x02\x00"),
+         StatusError.INSTRUCTION),
+        (p.encode_instruction(36, Instruction.READ, b"\x1e\x00\x02"), StatusError.DATA_LENGTH),
+        (p.encode_instruction(36, Instruction.WRITE, b"\x1e"), StatusError.DATA_LENGTH),
+        (p.encode_read(36, 60, 40), StatusError.DATA_RANGE),  # past the end of the table
+        (p.encode_write(36, 72, u16(5)), StatusError.DATA_RANGE),
+        (p.encode_write(36, 36, u16(100)), StatusError.ACCESS),  # present position is read-only
+        (p.encode_write(36, 3, b"\x07"), StatusError.ACCESS),  # the id cannot change
+        (p.encode_write(36, 20, b"\x00"), StatusError.ACCESS),  # no register at 20
+        (p.encode_write(36, 30, u16(100) + u16(0) + u16(0) + u16(0)), StatusError.ACCESS),
+        (p.encode_write(36, 30, b"\x10"), StatusError.DATA_LENGTH),  # half a goal position
+        (p.encode_write(36, 31, u16(0)), StatusError.DATA_LENGTH),  # straddles two registers
+        (p.encode_write(36, 30, u16(4096)), StatusError.DATA_LIMIT),
+        (p.encode_write(36, 24, b"\x02"), StatusError.DATA_LIMIT),
+        (p.encode_write(36, 47, b"\x20"), StatusError.DATA_LIMIT),  # 47 can only be cleared
+        (p.encode_write(30, 94, u16(1)), StatusError.ACCESS),  # the palm sensor is read-only
+    ],
+)
+def test_bad_requests_get_their_error_and_change_nothing(
+    hand: VirtualHand, link: Link, packet: bytes, code: StatusError
+) -> None:
+    id = packet[4]
+    before = bytes(hand.servo(id).registers.memory)
+    link.exchange(packet, err(id, code))
+    assert bytes(hand.servo(id).registers.memory) == before
+
+
+def test_bad_option_bytes_are_data_limit_errors(link: Link) -> None:
+    link.exchange(p.encode_instruction(36, Instruction.FACTORY_RESET, b"\x07"),
+                  err(36, StatusError.DATA_LIMIT))
+    link.exchange(p.encode_instruction(36, Instruction.CLEAR, b"\x01DXL!"),
+                  err(36, StatusError.DATA_LIMIT))
+    link.exchange(p.encode_instruction(36, Instruction.CLEAR, b"\x01"),
+                  err(36, StatusError.DATA_LENGTH))
+
+
+def test_bad_crc_gets_a_crc_error_from_the_named_servo(link: Link) -> None:
+    packet = bytearray(p.encode_read(33, 36, 2))
+    packet[-1] ^= 0x01
+    link.exchange(bytes(packet), err(33, StatusError.CRC))
+    packet = bytearray(p.encode_write(BROADCAST_ID, 30, u16(10)))
+    packet[-2] ^= 0x40
+    link.exchange(bytes(packet))  # a broadcast is never answered, not even with an error
+
+
+def test_garbage_is_skipped_and_the_next_packet_answered(hand: VirtualHand, link: Link) -> None:
+    link.exchange(b"\x00\xff\xff\x13\xff\xff\xfd\x00" + p.encode_ping(31),
+                  ok(31, PING_PARAMS))
+    assert hand.bus_stats.rejected
+    assert hand.bus_stats.internal_errors == 0
+
+
+def test_broadcast_read_and_write_get_no_reply(hand: VirtualHand, link: Link) -> None:
+    link.exchange(p.encode_read(BROADCAST_ID, 36, 2))
+    link.exchange(p.encode_write(BROADCAST_ID, 34, u16(500)))
+    assert all(hand.servo(id).registers.read(34, 2) == 500 for id in ACTUATOR_IDS)
+
+
+def test_reg_write_waits_for_action(hand: VirtualHand, link: Link) -> None:
+    regs = hand.servo(37).registers
+    link.exchange(p.encode_reg_write(37, 30, u16(1500)), ok(37))
+    assert regs.read(30, 2) != 1500 and regs.read(44, 1) == 1
+    link.exchange(p.encode_reg_write(37, 36, u16(1)), err(37, StatusError.ACCESS))
+    link.exchange(p.encode_action(BROADCAST_ID))
+    assert regs.read(30, 2) == 1500 and regs.read(44, 1) == 0
+    link.exchange(p.encode_action(37), ok(37))  # nothing registered: nothing happens
+    assert regs.read(30, 2) == 1500
+
+
+def test_reboot_keeps_eeprom_and_resets_ram(hand: VirtualHand, link: Link) -> None:
+    regs = hand.servo(32).registers
+    link.exchange(p.encode_write(32, 5, b"\x00"), ok(32))  # return delay (EEPROM)
+    link.exchange(p.encode_write(32, 30, u16(3000)), ok(32))  # torque on, goal far away
+    hand.raise_alert(32, HardwareFault.OVERLOAD)
+    link.exchange(p.encode_reboot(32), err(32, ALERT))  # the reply still reports the fault
+    assert regs.read(5, 1) == 0
+    assert (regs.read(24, 1), regs.read(47, 1)) == (0, 0)
+    assert regs.read(30, 2) == regs.read(36, 2)  # holds where it is, never jumps
+    link.exchange(p.encode_ping(32), ok(32, PING_PARAMS))
+
+
+def test_factory_reset_restores_every_default(hand: VirtualHand, link: Link) -> None:
+    regs = hand.servo(34).registers
+    link.exchange(p.encode_write(34, 5, b"\x09"), ok(34))
+    link.exchange(p.encode_factory_reset(BROADCAST_ID, 0xFF))  # refused by broadcast
+    assert regs.read(5, 1) == 9
+    link.exchange(p.encode_factory_reset(34, 0xFF), ok(34))
+    assert regs.read(5, 1) == ACTUATOR_DEFAULTS["return_delay"]
+    assert regs.read(3, 1) == 34
+
+
+def test_clear_errors_option_clears_the_hardware_error(hand: VirtualHand, link: Link) -> None:
+    hand.raise_alert(31, HardwareFault.OVERHEATING)
+    link.exchange(p.encode_clear(31, 0x01), err(31, ALERT))  # multi-turn: nothing to clear
+    link.exchange(p.encode_clear(31, 0x02), ok(31))
+    assert hand.servo(31).registers.read(47, 1) == 0
+
+
+def test_sync_read_replies_in_the_order_requested(hand: VirtualHand, link: Link) -> None:
+    order = [38, 31, 35, 33]
+    mem = {id: bytes(hand.servo(id).registers.memory) for id in order}
+    link.exchange(p.encode_sync_read(order, 36, 4), *(ok(id, mem[id][36:40]) for id in order))
+    link.exchange(p.encode_sync_read([31, 39, 32], 60, 40),  # 39 absent; range error reported
+                  err(31, StatusError.DATA_RANGE), err(32, StatusError.DATA_RANGE))
+
+
+def test_bulk_read_reads_a_block_per_device(hand: VirtualHand, link: Link) -> None:
+    hand.servo(30).registers.write(98, 4, 0x0102_0304)
+    mem36 = bytes(hand.servo(36).registers.memory)
+    link.exchange(p.encode_bulk_read([(36, 30, 40), (30, 98, 4)]),
+                  ok(36, mem36[30:70]), ok(30, bytes([4, 3, 2, 1])))
+
+
+def test_sync_and_bulk_write_apply_silently_and_count_goal_writes(
+    hand: VirtualHand, link: Link
+) -> None:
+    before = hand.goal_writes
+    data = {id: u16(100 * id) + u16(50) for id in ACTUATOR_IDS}
+    link.exchange(p.encode_sync_write(30, 4, data))
+    assert [hand.servo(id).registers.read(30, 2) for id in ACTUATOR_IDS] == [
+        100 * id for id in ACTUATOR_IDS
+    ]
+    assert hand.goal_writes == before + 1  # one packet, one count
+    link.exchange(p.encode_bulk_write([(31, 34, u16(700)), (32, 30, u16(9))]))
+    assert hand.servo(31).registers.read(34, 2) == 700
+    assert hand.servo(32).registers.read(30, 2) == 9
+    assert hand.goal_writes == before + 2
+    link.exchange(p.encode_sync_write(34, 2, {31: u16(600)}))  # no goal: no count
+    assert hand.goal_writes == before + 2
+
+
+def test_wait_goal_write_wakes_on_the_next_goal_packet(hand: VirtualHand, link: Link) -> None:
+    count = hand.goal_writes
+    assert hand.wait_goal_write(count, timeout=0.02) == count  # timeout: the old count
+    woke: list[int] = []
+    waiter = threading.Thread(target=lambda: woke.append(hand.wait_goal_write(count, 2.0)))
+    waiter.start()
+    time.sleep(0.02)
+    link.send(p.encode_sync_write(30, 2, {id: u16(2048) for id in ACTUATOR_IDS}))
+    waiter.join(timeout=2.0)
+    assert woke == [count + 1]
+    assert all(hand.servo(id).registers.read(30, 2) == 2048 for id in ACTUATOR_IDS)
+
+
+def test_status_return_level_limits_the_replies(hand: VirtualHand, link: Link) -> None:
+    link.exchange(p.encode_write(36, 16, b"\x01"))  # reads only, from this very write on
+    link.exchange(p.encode_write(36, 34, u16(10)))
+    link.exchange(p.encode_read(36, 34, 2), ok(36, u16(10)))
+    link.exchange(p.encode_write(36, 16, b"\x00"))
+    link.exchange(p.encode_read(36, 34, 2))
+    link.exchange(p.encode_ping(36), ok(36, PING_PARAMS))
+
+
+# Motion, load and protection.
+
+
+def test_servo_runs_to_its_goal_at_the_no_load_speed(hand: VirtualHand, link: Link) -> None:
+    start = link.read(36, 36, 2)
+    assert start == 0  # index finger open
+    link.exchange(p.encode_write(36, 30, u16(4000)), ok(36))
+    hand.advance(0.1)
+    assert link.read(36, 36, 2) == round(NO_LOAD_SPEED_TICKS_S * 0.1)
+    assert link.read(36, 46, 1) == 1
+    assert link.read(36, 38, 2, signed=True) > 700  # ~797 units of 0.114 rpm
+    for _ in range(10):
+        hand.advance(0.1)
+    assert link.read(36, 36, 2) == 4000
+    assert (link.read(36, 46, 1), link.read(36, 38, 2)) == (0, 0)
+
+
+def test_goal_speed_limits_the_speed(hand: VirtualHand, link: Link) -> None:
+    link.exchange(p.encode_write(37, 30, u16(3000) + u16(100)), ok(37))
+    hand.advance(1.0)
+    assert link.read(37, 36, 2) == round(100 * 0.114 * 4096 / 60)
+
+
+def test_holding_against_an_obstacle_trips_overload(hand: VirtualHand, link: Link) -> None:
+    plant = hand.plant
+    assert isinstance(plant, KinematicPlant)
+    plant.set_obstacle(5, 1000)  # actuator 36 hits something at 1000 ticks
+    link.exchange(p.encode_write(36, 30, u16(4000)), ok(36))
+    for _ in range(100):
+        hand.advance(0.01)
+    assert link.read(36, 36, 2) == 1000
+    assert link.read(36, 68, 2, signed=True) == ACTUATOR_DEFAULTS["current_limit"]
+    assert link.read(36, 47, 1) == 0  # one second of saturation is not yet an overload
+    for _ in range(150):
+        hand.advance(0.01)
+    link.exchange(p.encode_ping(36), p.encode_status(36, ALERT, PING_PARAMS))
+    reply = link.status(p.encode_read(36, 47, 1))
+    assert reply.error == ALERT and reply.params == bytes([HardwareFault.OVERLOAD])
+    assert link.status(p.encode_read(36, 24, 1)).params == b"\x00"  # torque off
+    link.exchange(p.encode_write(36, 30, u16(3000)), err(36, ALERT))  # stored; torque stays off
+    hand.advance(0.01)
+    assert link.status(p.encode_read(36, 24, 1)).params == b"\x00"
+    assert link.read(36, 68, 2) == 0
+    link.exchange(p.encode_write(36, 47, b"\x00"), ok(36))  # cleared: no alert any more
+    link.exchange(p.encode_write(36, 24, b"\x01"), ok(36))
+    assert link.read(36, 24, 1) == 1
+
+
+def test_a_hot_servo_shuts_down_when_overheat_is_enabled(hand: VirtualHand, link: Link) -> None:
+    plant = hand.plant
+    assert isinstance(plant, KinematicPlant)
+    plant.set_obstacle(6, 500)
+    link.exchange(p.encode_write(37, 18, bytes([HardwareFault.OVERHEATING])), ok(37))
+    link.exchange(p.encode_write(37, 11, bytes([50])), ok(37))  # temperature limit 50 C
+    link.exchange(p.encode_write(37, 30, u16(4000)), ok(37))
+    for _ in range(300):
+        hand.advance(1.0)
+        if hand.servo(37).registers.read(47, 1):
+            break
+    assert link.status(p.encode_read(37, 47, 1)).params == bytes([HardwareFault.OVERHEATING])
+    assert link.status(p.encode_read(37, 43, 1)).params[0] >= 50
+    assert hand.servo(37).registers.read(24, 1) == 0
+
+
+def test_raise_alert_sets_the_bit_in_every_status(hand: VirtualHand, link: Link) -> None:
+    hand.raise_alert(38, HardwareFault.INPUT_VOLTAGE)
+    link.exchange(p.encode_read(38, 47, 1), p.encode_status(38, ALERT, b"\x01"))
+    link.exchange(p.encode_sync_read([37, 38], 47, 1), ok(37, b"\x00"),
+                  p.encode_status(38, ALERT, b"\x01"))
+    with pytest.raises(ValueError, match="main board"):
+        hand.raise_alert(30, 1)
+
+
+def test_internal_clock_moves_the_servos_in_real_time() -> None:
+    with VirtualHand(paced=False, sensors=False) as hand:
+        link = Link(hand.control_port)
+        link.exchange(p.encode_write(36, 30, u16(2000)), ok(36))
+        time.sleep(0.1)
+        moved = link.read(36, 36, 2)
+        assert 0 < moved < 2000
+        time.sleep(0.4)
+        assert link.read(36, 36, 2) == 2000
+        link.serial.close()
+
+
+# Faults.
+
+
+def test_silent_servo_neither_answers_nor_acts(hand: VirtualHand, link: Link) -> None:
+    hand.set_faults(Faults(silent_ids=frozenset({33})))
+    link.exchange(p.encode_write(33, 34, u16(5)))
+    assert hand.servo(33).registers.read(34, 2) != 5
+    mem = {id: bytes(hand.servo(id).registers.memory) for id in (32, 34)}
+    link.exchange(p.encode_sync_read([32, 33, 34], 36, 2),
+                  ok(32, mem[32][36:38]), ok(34, mem[34][36:38]))
+
+
+def test_reply_corruption_is_reported_by_the_decoder(hand: VirtualHand, link: Link) -> None:
+    hand.set_faults(Faults(bit_flip_rate=1.0))
+    link.send(p.encode_read(36, 30, 40))
+    events = Decoder().feed(link.raw(51))
+    assert events and not any(isinstance(e, StatusPacket) for e in events)
+    hand.set_faults(Faults(drop_rate=0.5, seed=3))
+    link.send(p.encode_read(36, 30, 40))
+    time.sleep(QUIET_S)
+    assert 0 < link.serial.in_waiting < 51
+
+
+def test_reply_delay_delays_the_reply(hand: VirtualHand, link: Link) -> None:
+    hand.set_faults(Faults(reply_delay_s=0.05))
+    start = time.perf_counter()
+    link.status(p.encode_ping(31))
+    assert time.perf_counter() - start >= 0.05
+
+
+def test_faults_refuse_impossible_settings() -> None:
+    with pytest.raises(ValueError, match="bit_flip_rate"):
+        Faults(bit_flip_rate=1.5)
+    with pytest.raises(ValueError, match="reply_delay_s"):
+        Faults(reply_delay_s=-1.0)
+
+
+def test_paced_replies_take_at_least_the_wire_time() -> None:
+    with VirtualHand(paced=True, sensors=False, external_clock=True) as hand:
+        link = Link(hand.control_port)
+        request = p.encode_sync_read(ACTUATOR_IDS, 30, 40)
+        wire_s = (len(request) + 8 * 51) * 10e-6  # 10 bits a byte at 1 Mbps
+        took = []
+        for _ in range(5):
+            start = time.perf_counter()
+            link.send(request)
+            assert len(link.raw(8 * 51)) == 8 * 51
+            took.append(time.perf_counter() - start)
+        assert min(took) >= 0.95 * wire_s
+        link.serial.close()
+
+
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(garbage=st.binary(max_size=200))
+def test_the_bus_survives_any_garbage(hand: VirtualHand, link: Link, garbage: bytes) -> None:
+    link.send(garbage)
+    # A resync point: a full frame of padding flushes any half packet the garbage announced.
+    link.send(b"\x00" * 1100)
+    time.sleep(0.002)
+    assert link.status(p.encode_ping(31)).params == PING_PARAMS
+    assert hand.bus_stats.internal_errors == 0
+
+
+# Laws of the firmware and the plant, without the bus.
+
+
+def _actuator() -> ActuatorFirmware:
+    return ActuatorFirmware(36, ServoReading(100, 0, 0, 30))
+
+
+@settings(max_examples=200, deadline=None)
+@given(address=st.integers(0, 80), data=st.binary(min_size=1, max_size=12))
+def test_a_write_is_all_or_nothing(address: int, data: bytes) -> None:
+    fw = _actuator()
+    before = bytes(fw.registers.memory)
+    code = fw.write(address, data)
+    after = bytes(fw.registers.memory)
+    if code:
+        assert after == before
+    else:
+        assert after[address : address + len(data)] == data
+        changed = {i for i in range(len(after)) if after[i] != before[i]}
+        assert changed <= set(range(address, address + len(data))) | {24}  # goal enables torque
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    start=st.integers(0, 4095),
+    goal=st.integers(0, 4095),
+    speed=st.integers(0, 1023),
+    steps=st.lists(st.floats(1e-4, 0.5), min_size=1, max_size=20),
+)
+def test_kinematic_servo_never_overshoots_nor_exceeds_its_speed(
+    start: int, goal: int, speed: int, steps: list[float]
+) -> None:
+    plant = KinematicPlant([start])
+    plant.command(0, ServoCommand(goal, speed, True, 1023, 1000))
+    top = min(speed * 0.114 * 4096 / 60 or float("inf"), NO_LOAD_SPEED_TICKS_S)
+    position = float(start)
+    for dt in steps:
+        plant.advance(dt)
+        now = plant.reading(0).position_ticks
+        assert min(start, goal) <= now <= max(start, goal)
+        assert abs(now - position) <= top * dt + 1
+        position = now
+
+
+@settings(max_examples=100, deadline=None)
+@given(current=st.floats(0, 2000), steps=st.lists(st.floats(1e-3, 1000), min_size=1, max_size=20))
+def test_temperature_stays_between_ambient_and_its_steady_state(
+    current: float, steps: list[float]
+) -> None:
+    thermal = ThermalModel()
+    steady = thermal.ambient_c + thermal.rise_c_per_a2 * (current / 1000) ** 2
+    previous = thermal.temperature_c
+    for dt in steps:
+        now = thermal.advance(current, dt)
+        assert previous <= now <= steady + 1e-9
+        previous = now
