@@ -1,15 +1,24 @@
 # Physics sanity of the virtual hand's MuJoCo world: resting, holding, slipping, forces, geometry.
 from __future__ import annotations
 
+import math
+import struct
+import threading
+import time
+
 import mujoco
 import numpy as np
 import pytest
+import serial
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fts3 import FTS3
 from rh8d import description as desc
-from rh8d.calibration import DEFAULT_CURRENT_LIMIT_MA
+from rh8d import protocol
+from rh8d.calibration import DEFAULT_CURRENT_LIMIT_MA, Calibration
 from rh8d.virtual import objects
+from rh8d.virtual.simulation import Simulation, SimulationError
 from rh8d.virtual.world import STALL_CURRENT_MA, TABLE_TOP_Z, TIMESTEP_S, World, WorldError
 from synergy.kinematics import fingertip_frames
 
@@ -168,7 +177,7 @@ def test_effort_fraction_caps_the_actuator_torque_and_zero_makes_it_limp() -> No
     world.step(_steps(0.5))
     np.testing.assert_array_equal(world.actuator_forces(), np.zeros(8))
     np.testing.assert_allclose(world.actuator_positions(), start, atol=0.01)
-    with pytest.raises(WorldError, match="0..1"):
+    with pytest.raises(WorldError, match=r"0\.\.1"):
         world.set_effort_fractions(np.full(8, 1.5))
 
 
@@ -247,3 +256,146 @@ def test_targets_beyond_the_range_are_clipped() -> None:
     np.testing.assert_array_equal(world.actuator_targets(), hi)
     world.set_actuator_targets(lo - 1.0)
     np.testing.assert_array_equal(world.actuator_targets(), lo)
+
+
+# -- the full product: PhysicsPlant behind the virtual bus, pad forces on the sensor port --
+
+
+def _goal_packet(q: np.ndarray) -> bytes:
+    """SYNC_WRITE of goal position (speed 0 = full) to the eight right-hand actuators."""
+    joints = Calibration.model_validate({}).joints
+    data = {31 + i: struct.pack("<HH", joints[name].to_ticks(float(q[i])), 0)
+            for i, name in enumerate(desc.ACTUATORS)}
+    return protocol.encode_sync_write(30, 4, data)
+
+
+def _sync_read(port: serial.Serial, address: int, fmt: str) -> list[int]:
+    """One SYNC_READ of a 2-byte register from all eight actuators, decoded from the wire."""
+    port.reset_input_buffer()
+    port.write(protocol.encode_sync_read(list(range(31, 39)), address, 2))
+    decoder = protocol.Decoder()
+    packets: list[protocol.StatusPacket] = []
+    deadline = time.monotonic() + 2.0
+    while len(packets) < 8 and time.monotonic() < deadline:
+        packets += [p for p in decoder.feed(port.read(port.in_waiting or 1))
+                    if isinstance(p, protocol.StatusPacket)]
+    assert [p.id for p in packets] == list(range(31, 39))
+    return [struct.unpack(fmt, p.params)[0] for p in packets]
+
+
+def _bottle_in_open_hand() -> World:
+    world = World("bottle")
+    top = TABLE_TOP_Z + 2 * world.spec.half_height
+    flange = world.flange_position_for(CONTACT, (0.0, 0.0, top - 0.035), TOP_GRASP)
+    world.reset(flange_pos=flange, flange_quat=_quat(TOP_GRASP), q8=OPEN)
+    return world
+
+
+@pytest.mark.slow
+def test_pad_forces_on_the_sensor_port_match_the_contact_forces() -> None:
+    world = _bottle_in_open_hand()
+    start = world.flange_target()
+    with Simulation(world, speed=math.inf, sensor_noise_n=0.0) as sim, \
+            serial.Serial(sim.control_port, 1_000_000, timeout=0.05) as port, \
+            FTS3(sim.sensor_port, stale_after_s=10.0) as sensors:
+        port.write(_goal_packet(OPEN))
+        sim.run(0.3)
+        for i in range(1, 41):  # close over 0.8 s, as a host would
+            port.write(_goal_packet(OPEN + (FIRM - OPEN) * i / 40))
+            sim.run(0.02)
+        sim.run(0.5)
+        sim.on_frame(lambda t: world.set_flange_pose(
+            start.pos + np.array([0.0, 0.0, min(0.05, 0.1 * (t - 1.6))]), start.quat))
+        while sensors.stats.frames < sim.board.frames_sent:  # the driver has caught up
+            time.sleep(0.001)
+        frames = sensors.frames()  # every frame from here on, in order
+        for _ in range(25):
+            sim.step_frame()
+            np.testing.assert_allclose(next(frames).forces_n, sim.pad_forces(), atol=1.1e-3)
+        assert world.object_pose().pos[2] > TABLE_TOP_Z + world.spec.half_height + 0.02
+        assert np.all(-sim.pad_forces()[:3, 0] > 0.5)
+        # The servo registers report the world: positions in ticks and current from torque.
+        joints = Calibration.model_validate({}).joints
+        ticks = [joints[n].to_ticks(float(q)) for n, q in
+                 zip(desc.ACTUATORS, world.actuator_positions(), strict=True)]
+        np.testing.assert_allclose(_sync_read(port, 36, "<H"), ticks, atol=2)
+        expected_ma = world.actuator_forces() / world.stall_torques() * STALL_CURRENT_MA
+        np.testing.assert_allclose(_sync_read(port, 68, "<h"), expected_ma, atol=15)
+        assert _sync_read(port, 68, "<h")[5] > 100  # index flexion pressing on the bottle
+
+
+def _lockstep_run(speed: float) -> tuple[np.ndarray, int]:
+    """A host closes the hand one goal write per sensor frame; the final posture."""
+    world = World("cotton_ball")
+    with Simulation(world, speed=speed, lockstep=True, sensor_noise_n=0.0) as sim, \
+            serial.Serial(sim.control_port, 1_000_000, timeout=0.05) as port, \
+            FTS3(sim.sensor_port, stale_after_s=10.0) as sensors:
+        frames = sensors.frames()
+
+        def host() -> None:
+            for k in range(1, 21):
+                next(frames)
+                port.write(_goal_packet(OPEN + (FIRM - OPEN) * k / 20))
+
+        thread = threading.Thread(target=host)
+        thread.start()
+        port.write(_goal_packet(OPEN))
+        while sim.hand.goal_writes < 1:
+            time.sleep(0.001)
+        sim.run(0.4)
+        thread.join()
+        return world.actuator_positions(), sim.stats.lockstep_timeouts
+
+
+@pytest.mark.slow
+def test_lockstep_gives_the_same_motion_at_any_speed() -> None:
+    fast, fast_timeouts = _lockstep_run(math.inf)
+    paced, paced_timeouts = _lockstep_run(4.0)
+    assert fast_timeouts == paced_timeouts == 0
+    np.testing.assert_array_equal(fast, paced)
+    assert fast[5] > 0.3  # the index finger really moved toward FIRM
+
+
+def test_lockstep_without_a_controller_times_out_each_frame() -> None:
+    with Simulation("cotton_ball", speed=math.inf, lockstep=True,
+                    lockstep_timeout_s=0.01) as sim:
+        sim.run(0.06)
+        assert sim.stats.frames == 3
+        assert sim.stats.lockstep_timeouts == 3
+
+
+def test_real_time_pacing_sleeps_to_the_frame_deadlines() -> None:
+    for speed in (1.0, 4.0):
+        with Simulation("cotton_ball", speed=speed) as sim:
+            start = time.perf_counter()
+            sim.run(0.2)
+            assert time.perf_counter() - start >= 0.2 / speed - 0.021 / speed
+            assert sim.time == pytest.approx(0.2)
+
+
+def test_frame_callbacks_see_sim_time_and_their_errors_stop_the_thread() -> None:
+    with Simulation("cotton_ball", speed=math.inf) as sim:
+        seen: list[float] = []
+        sim.on_frame(seen.append)
+        sim.run(0.1)
+        np.testing.assert_allclose(seen, [0.0, 0.02, 0.04, 0.06, 0.08], atol=1e-9)
+
+        def fail(t: float) -> None:
+            if t > 0.15:
+                raise RuntimeError("arm script broke")
+
+        sim.on_frame(fail)
+        sim.start()
+        with pytest.raises(SimulationError, match="arm script broke"):
+            sim.wait_until(10.0, timeout_s=5.0)
+        with pytest.raises(SimulationError, match="arm script broke"):
+            sim.stop()
+        assert sim.time == pytest.approx(0.16, abs=0.021)
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"speed": 0.0}, {"lockstep_timeout_s": -1.0}, {"sensor_noise_n": math.nan},
+               {"servo_update_s": 0.0}])
+def test_bad_simulation_settings_are_refused(kwargs: dict[str, float]) -> None:
+    with pytest.raises(ValueError):
+        Simulation("cotton_ball", **kwargs)  # type: ignore[arg-type]
