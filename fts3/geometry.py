@@ -118,7 +118,7 @@ def decompose(
     pad = pad_from_sensor(frame_or_forces, settings)
     tangential = pad.copy()
     tangential[:, 0] = np.where(np.isnan(pad[:, 1:]).all(axis=1), np.nan, 0.0)
-    return FingertipForces(normal_n=-pad[:, 0], tangential_n=tangential)
+    return FingertipForces(normal_n=0.0 - pad[:, 0], tangential_n=tangential)
 
 
 def tare_offsets(frames: Sequence[ForceFrame]) -> FloatArray:
