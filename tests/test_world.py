@@ -19,15 +19,21 @@ from rh8d import protocol
 from rh8d.calibration import DEFAULT_CURRENT_LIMIT_MA, Calibration
 from rh8d.virtual import objects
 from rh8d.virtual.simulation import Simulation, SimulationError
-from rh8d.virtual.world import STALL_CURRENT_MA, TABLE_TOP_Z, TIMESTEP_S, World, WorldError
+from rh8d.virtual.world import (
+    STALL_CURRENT_MA,
+    TABLE_TOP_Z,
+    TIMESTEP_S,
+    TOP_GRASP,
+    TRIPOD_CONTACT,
+    TRIPOD_FIRM,
+    TRIPOD_OPEN,
+    Pose,
+    World,
+    WorldError,
+)
 from synergy.kinematics import fingertip_frames
 
-#: A top grasp: fingers along world +x, palm facing down (base y up).
-TOP_GRASP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-OPEN = np.array([0, 0, 0, 0.78, 0.0, 0.2, 0.2, 0.0])
-#: Tripod posture where thumb, index and middle pads just span the 6 cm bottle.
-CONTACT = np.array([0, 0, 0, 0.78, 0.2, 0.5, 0.5, 0.0])
-FIRM = np.array([0, 0, 0, 0.78, 0.35, 0.65, 0.65, 0.0])
+OPEN, CONTACT, FIRM = TRIPOD_OPEN, TRIPOD_CONTACT, TRIPOD_FIRM
 
 
 def _quat(rot: np.ndarray) -> np.ndarray:
@@ -40,23 +46,9 @@ def _steps(seconds: float) -> int:
     return round(seconds / TIMESTEP_S)
 
 
-def _grasp(world: World, squeeze: np.ndarray) -> np.ndarray:
-    """Place the open hand around the top of the object, close to ``squeeze``; the flange."""
-    top = TABLE_TOP_Z + 2 * world.spec.half_height
-    flange = world.flange_position_for(CONTACT, (0.0, 0.0, top - 0.035), TOP_GRASP)
-    world.reset(flange_pos=flange, flange_quat=_quat(TOP_GRASP), q8=OPEN)
-    world.step(_steps(0.5))
-    for i in range(1, 101):
-        world.set_actuator_targets(OPEN + (squeeze - OPEN) * i / 100)
-        world.step(_steps(0.004))
-    world.step(_steps(1.0))
-    return flange
-
-
-def _lift(world: World, flange: np.ndarray, height: float) -> None:
-    quat = _quat(TOP_GRASP)
+def _lift(world: World, flange: Pose, height: float) -> None:
     for i in range(1, 501):
-        world.set_flange_pose(flange + np.array([0.0, 0.0, height * i / 500]), quat)
+        world.set_flange_pose(flange.pos + np.array([0.0, 0.0, height * i / 500]), flange.quat)
         world.step(_steps(0.002))
     world.step(_steps(1.0))
 
@@ -90,7 +82,7 @@ def test_object_resting_on_table_stays_put(name: str) -> None:
 def test_firm_tripod_grasp_holds_the_bottle_without_creep() -> None:
     world = World("bottle")
     assert world.object_mass() == pytest.approx(0.380)
-    flange = _grasp(world, FIRM)
+    flange = world.scripted_grasp(FIRM)
     z0 = world.object_pose().pos[2]
     _lift(world, flange, 0.10)
     assert world.object_pose().pos[2] - z0 > 0.09
@@ -113,7 +105,7 @@ def test_firm_tripod_grasp_holds_the_bottle_without_creep() -> None:
 @pytest.mark.slow
 def test_loose_grasp_lets_the_bottle_slip() -> None:
     world = World("bottle")
-    flange = _grasp(world, CONTACT)
+    flange = world.scripted_grasp(CONTACT)
     z0 = world.object_pose().pos[2]
     _lift(world, flange, 0.10)
     assert world.object_pose().pos[2] - z0 < 0.05
@@ -283,18 +275,10 @@ def _sync_read(port: serial.Serial, address: int, fmt: str) -> list[int]:
     return [struct.unpack(fmt, p.params)[0] for p in packets]
 
 
-def _bottle_in_open_hand() -> World:
-    world = World("bottle")
-    top = TABLE_TOP_Z + 2 * world.spec.half_height
-    flange = world.flange_position_for(CONTACT, (0.0, 0.0, top - 0.035), TOP_GRASP)
-    world.reset(flange_pos=flange, flange_quat=_quat(TOP_GRASP), q8=OPEN)
-    return world
-
-
 @pytest.mark.slow
 def test_pad_forces_on_the_sensor_port_match_the_contact_forces() -> None:
-    world = _bottle_in_open_hand()
-    start = world.flange_target()
+    world = World("bottle")
+    start = world.place_open_hand()
     with Simulation(world, speed=math.inf, sensor_noise_n=0.0) as sim, \
             serial.Serial(sim.control_port, 1_000_000, timeout=0.05) as port, \
             FTS3(sim.sensor_port, stale_after_s=10.0) as sensors:

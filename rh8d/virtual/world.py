@@ -64,6 +64,14 @@ DEFAULT_OBJECT_XY = (0.0, 0.0)
 #: The flange pose the hand starts at: 30 cm above the table, clear of the object.
 DEFAULT_FLANGE_POS = (0.0, -0.25, 0.35)
 DEFAULT_FLANGE_QUAT = (1.0, 0.0, 0.0, 0.0)
+#: World-from-base rotation of a top grasp: fingers along world +x, palm facing down.
+TOP_GRASP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+#: Scripted tripod postures (q8, radians) for a 6 cm object such as the bottle: open; the
+#: pads of thumb, index and middle just spanning it; a firm squeeze; a loose one that
+#: only touches.
+TRIPOD_OPEN = np.array([0.0, 0.0, 0.0, 0.78, 0.0, 0.2, 0.2, 0.0])
+TRIPOD_CONTACT = np.array([0.0, 0.0, 0.0, 0.78, 0.2, 0.5, 0.5, 0.0])
+TRIPOD_FIRM = np.array([0.0, 0.0, 0.0, 0.78, 0.35, 0.65, 0.65, 0.0])
 
 SERVO_STALL_TORQUE_NM = 2.5
 STALL_CURRENT_MA = 1400.0
@@ -556,6 +564,37 @@ class World:
         centre = pads[list(fingers)].mean(axis=0)
         out: FloatArray = _as_array(target, (3,), "target") - rot @ centre
         return out
+
+    def place_open_hand(self, *, below_top_m: float = 0.035) -> Pose:
+        """Reset with the hand open (``TRIPOD_OPEN``) around the object's top, a top grasp.
+
+        The pads' centroid at ``TRIPOD_CONTACT`` sits ``below_top_m`` under the object's
+        top. Returns the flange pose, to lift from.
+        """
+        top = TABLE_TOP_Z + 2 * self.spec.half_height
+        pos = self.flange_position_for(TRIPOD_CONTACT, (0.0, 0.0, top - below_top_m),
+                                       TOP_GRASP)
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, TOP_GRASP.flatten())
+        self.reset(flange_pos=pos, flange_quat=quat, q8=TRIPOD_OPEN)
+        return Pose(pos, quat)
+
+    def scripted_grasp(self, squeeze: Vec = TRIPOD_FIRM, *, below_top_m: float = 0.035,
+                       close_s: float = 0.4) -> Pose:
+        """:meth:`place_open_hand`, then close to ``squeeze`` open-loop (no controller).
+
+        The fingers ramp to ``squeeze`` in ``close_s`` and settle for a second. The
+        open-loop baseline, the physics tests and the benchmark use it.
+        """
+        target = _as_array(squeeze, (8,), "squeeze")
+        flange = self.place_open_hand(below_top_m=below_top_m)
+        self.step(round(0.5 / TIMESTEP_S))
+        ramp = max(1, round(close_s / TIMESTEP_S / 2))
+        for i in range(1, ramp + 1):
+            self.set_actuator_targets(TRIPOD_OPEN + (target - TRIPOD_OPEN) * i / ramp)
+            self.step(2)
+        self.step(round(1.0 / TIMESTEP_S))
+        return flange
 
     # -- the object, the person and the sensors ---------------------------------------------
 
