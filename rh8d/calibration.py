@@ -1,0 +1,124 @@
+# The tick-to-radian map and current limits of each RH8D actuator, as a validated model and file.
+"""Calibration: how raw servo ticks map onto joint angles, and how much current each joint may draw.
+
+No map has been checked against hardware (RH8D-KINEMATICS.md), so the defaults are
+linear over each actuator's published range, and every number is a setting that a
+JSON file can override.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Self
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from rh8d.description import ACTUATOR_RANGES, ACTUATORS
+from rh8d.errors import CalibrationError
+
+TICK_MAX = 4095
+SPEED_UNIT_MAX = 1023
+#: MX-series speed unit, 0.114 rev/min, in position ticks a second (unconfirmed on the RH8D).
+MX_SPEED_UNIT_TICKS_S = 0.114 * 4096 / 60
+DEFAULT_CURRENT_LIMIT_MA = 1000
+
+
+class JointCalibration(BaseModel):
+    """One actuator: ``tick_at_lower`` maps to ``lower_rad``, ``tick_at_upper`` to ``upper_rad``."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    lower_rad: float = Field(allow_inf_nan=False)
+    upper_rad: float = Field(allow_inf_nan=False)
+    tick_at_lower: int = Field(default=0, ge=0, le=TICK_MAX)
+    tick_at_upper: int = Field(default=TICK_MAX, ge=0, le=TICK_MAX)
+    current_limit_ma: int = Field(default=DEFAULT_CURRENT_LIMIT_MA, gt=0, le=32767)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Self:
+        if not self.lower_rad < self.upper_rad:
+            raise ValueError(f"lower_rad {self.lower_rad} must be below upper_rad {self.upper_rad}")
+        if self.tick_at_lower == self.tick_at_upper:
+            raise ValueError("tick_at_lower and tick_at_upper must differ")
+        return self
+
+    @property
+    def rad_per_tick(self) -> float:
+        """Signed: negative when ticks grow toward the lower limit."""
+        return (self.upper_rad - self.lower_rad) / (self.tick_at_upper - self.tick_at_lower)
+
+    def clamp(self, angle_rad: float) -> float:
+        """The angle limited to the joint's range; ValueError when it is not a finite number."""
+        if not math.isfinite(angle_rad):
+            raise ValueError(f"joint target must be a finite angle in radians, got {angle_rad!r}")
+        return min(max(angle_rad, self.lower_rad), self.upper_rad)
+
+    def to_ticks(self, angle_rad: float) -> int:
+        """Goal-position ticks for an angle, after clamping it to the joint's range."""
+        ticks = self.tick_at_lower + (self.clamp(angle_rad) - self.lower_rad) / self.rad_per_tick
+        return min(max(round(ticks), 0), TICK_MAX)
+
+    def to_rad(self, ticks: int) -> float:
+        """The angle of a position reading (not clamped: a reading may lie past the limits)."""
+        return self.lower_rad + (ticks - self.tick_at_lower) * self.rad_per_tick
+
+
+def _default_joints() -> dict[str, JointCalibration]:
+    return {
+        name: JointCalibration(lower_rad=ACTUATOR_RANGES[name].lower,
+                               upper_rad=ACTUATOR_RANGES[name].upper)
+        for name in ACTUATORS
+    }
+
+
+class Calibration(BaseModel):
+    """Every actuator's map, plus the speed unit shared by all of them."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    joints: dict[str, JointCalibration] = Field(default_factory=_default_joints)
+    speed_unit_ticks_s: float = Field(default=MX_SPEED_UNIT_TICKS_S, gt=0, allow_inf_nan=False)
+
+    @model_validator(mode="after")
+    def _all_joints(self) -> Self:
+        missing = [name for name in ACTUATORS if name not in self.joints]
+        unknown = [name for name in self.joints if name not in ACTUATORS]
+        if missing or unknown:
+            raise ValueError(
+                f"calibration must name exactly the joints {list(ACTUATORS)}; "
+                f"missing {missing}, unknown {unknown}"
+            )
+        return self
+
+    def speed_to_units(self, joint: str, speed_rad_s: float) -> int:
+        """Goal-speed units for a joint speed; at least 1, since 0 would mean full speed."""
+        if not math.isfinite(speed_rad_s) or speed_rad_s <= 0:
+            raise ValueError(f"speed must be a positive finite rad/s, got {speed_rad_s!r}")
+        units = speed_rad_s / self._rad_s_per_unit(joint)
+        return min(max(round(units), 1), SPEED_UNIT_MAX)
+
+    def units_to_speed(self, joint: str, units: int) -> float:
+        """Joint speed in rad/s of a signed present-speed reading (signed like the angle)."""
+        return units * self.speed_unit_ticks_s * self.joints[joint].rad_per_tick
+
+    def _rad_s_per_unit(self, joint: str) -> float:
+        return self.speed_unit_ticks_s * abs(self.joints[joint].rad_per_tick)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Calibration:
+        """Read a JSON calibration file; CalibrationError says what is wrong with it and where."""
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise CalibrationError(f"cannot read calibration file {path}: {exc}") from exc
+        try:
+            return cls.model_validate(json.loads(text))
+        except json.JSONDecodeError as exc:
+            raise CalibrationError(f"{path} is not valid JSON: {exc}") from exc
+        except ValidationError as exc:
+            raise CalibrationError(f"{path} is not a valid RH8D calibration:\n{exc}") from exc
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(self.model_dump_json(indent=2) + "\n")
