@@ -1,5 +1,10 @@
 # Force-feedback grasp controller: the pure law, its state machine and the loop that runs it.
-"""controller: the paper's force-feedback synergy controller."""
+"""controller: the paper's force-feedback synergy controller.
+
+``step`` is the pure law (:mod:`controller.law`), ``GraspLoop`` runs it on a hand
+(:mod:`controller.loop`), :mod:`controller.runlog` records and replays runs, and
+:mod:`controller.plot` draws them (imported on its own: it loads matplotlib).
+"""
 
 from controller.law import (
     ACTIVE_FINGERS,
@@ -12,18 +17,30 @@ from controller.law import (
     Request,
     step,
 )
+from controller.loop import ArmPose, FixedArmPose, GraspLoop, LoopStats, LoopStopped
 from controller.params import ControllerParams, ParamsError
+from controller.runlog import Run, RunLogError, RunLogWriter, read_run, replay
 
 __all__ = [
     "ACTIVE_FINGERS",
+    "ArmPose",
     "Command",
     "ControllerParams",
     "ControllerState",
+    "FixedArmPose",
+    "GraspLoop",
     "GraspType",
     "Hold",
+    "LoopStats",
+    "LoopStopped",
     "Mode",
     "Observation",
     "ParamsError",
     "Request",
+    "Run",
+    "RunLogError",
+    "RunLogWriter",
+    "read_run",
+    "replay",
     "step",
 ]

@@ -150,20 +150,31 @@ class Command:
 _NAN3 = (math.nan, math.nan, math.nan)
 
 
-def _hold_reason(obs: Observation, params: ControllerParams, grasp_type: GraspType) -> Hold | None:
+Vector = tuple[float, float, float]
+
+
+def _hold_reason(obs: Observation, params: ControllerParams, active: tuple[int, ...],
+                 lists: tuple[list[float], list[list[float]], list[list[list[float]]],
+                              list[list[float]]]) -> Hold | None:
     """The input policy: the first reason this observation cannot be used, if any."""
     if not (math.isfinite(obs.dt_s) and 0.0 <= obs.dt_s <= params.stale_after_s):
         return Hold.STALE
-    active = list(ACTIVE_FINGERS[grasp_type])
-    readings = np.concatenate((obs.normal_n[active], obs.tangential_n[active].ravel()))
-    if np.isnan(readings).any():
-        return Hold.MISSING
-    if not np.isfinite(readings).all():
-        return Hold.NON_FINITE
-    if (np.abs(readings) > params.max_force_n).any():
+    normal, tangential, pads, hand = lists
+    readings = [normal[i] for i in active]
+    for i in active:
+        readings += tangential[i]
+    # A finite sum means every term is finite (NaN and inf propagate); classify otherwise.
+    if not math.isfinite(sum(readings)):
+        if any(v != v for v in readings):
+            return Hold.MISSING
+        if not all(map(math.isfinite, readings)):
+            return Hold.NON_FINITE
+    if max(map(abs, readings)) > params.max_force_n:
         return Hold.OUT_OF_RANGE
-    pose = np.concatenate((obs.hand_orientation.ravel(), obs.pad_rotations[active].ravel()))
-    if not np.isfinite(pose).all():
+    pose = hand[0] + hand[1] + hand[2]
+    for i in active:
+        pose += pads[i][0] + pads[i][1] + pads[i][2]
+    if not math.isfinite(sum(map(abs, pose))):
         return Hold.BAD_POSE
     return None
 
@@ -188,17 +199,30 @@ def _after_request(state: ControllerState, obs: Observation, params: ControllerP
     return state
 
 
-def _net_tangential_world(obs: Observation, active: list[int]) -> FloatArray:
+def _rotate(r: list[list[float]], v: list[float] | Vector) -> Vector:
+    return (r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
+            r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
+            r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2])
+
+
+def _net_tangential_world(tangential: list[list[float]], pads: list[list[list[float]]],
+                          hand: list[list[float]], active: tuple[int, ...]) -> Vector:
     """Sum of the active fingers' tangential forces, rotated pad -> hand base -> world."""
-    in_base = np.einsum("fij,fj->i", obs.pad_rotations[active], obs.tangential_n[active])
-    return np.asarray(obs.hand_orientation @ in_base, dtype=np.float64)
+    x = y = z = 0.0
+    for i in active:
+        bx, by, bz = _rotate(pads[i], tangential[i])
+        x, y, z = x + bx, y + by, z + bz
+    return _rotate(hand, (x, y, z))
 
 
-def _angle(a: FloatArray, b: FloatArray) -> float:
+def _angle(a: Vector, b: Vector) -> float:
     """Angle between two vectors, rad; NaN if either is zero."""
-    if not (a.any() and b.any()):
+    cross = math.hypot(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                       a[0] * b[1] - a[1] * b[0])
+    dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    if cross == 0.0 and dot == 0.0:
         return math.nan
-    return math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b))
+    return math.atan2(cross, dot)
 
 
 def step(state: ControllerState, obs: Observation,
@@ -207,23 +231,27 @@ def step(state: ControllerState, obs: Observation,
     grasp_type = state.grasp_type
     if obs.request is Request.GRASP and obs.grasp_type is not None:
         grasp_type = obs.grasp_type
-    reason = _hold_reason(obs, params, grasp_type)
+    active = ACTIVE_FINGERS[grasp_type]
+    lists = (obs.normal_n.tolist(), obs.tangential_n.tolist(), obs.pad_rotations.tolist(),
+             obs.hand_orientation.tolist())
+    reason = _hold_reason(obs, params, active, lists)
     if reason is not None:
         return state, _held(state, params, reason)
 
     state = _after_request(state, obs, params, grasp_type)
-    active = list(ACTIVE_FINGERS[state.grasp_type])
-    fn = float(np.mean(obs.normal_n[active]))
-    ft = float(np.linalg.norm(np.mean(obs.tangential_n[active], axis=0)))
+    normal, tangential, pads, hand = lists
+    n = len(active)
+    fn = sum([normal[i] for i in active]) / n
+    tx, ty, tz = map(sum, zip(*[tangential[i] for i in active], strict=True))
+    ft = math.hypot(tx / n, ty / n, tz / n)
     fn_hat = params.alpha_normal * fn + (1.0 - params.alpha_normal) * state.normal_hat_n
     ft_hat = params.alpha_tangential * ft + (1.0 - params.alpha_tangential) * state.tangential_hat_n
     f_min = params.gain * ft_hat + params.force_offset_n
     f_max = f_min + params.band_n
 
-    net = _net_tangential_world(obs, active)
-    angle = _angle(net, np.asarray(params.gravity_world, dtype=np.float64))
-    magnitude = float(np.linalg.norm(net))
-    pushed = magnitude >= params.support_min_n and angle > params.support_angle_rad
+    net = _net_tangential_world(tangential, pads, hand, active)
+    angle = _angle(net, params.gravity_world)
+    pushed = math.hypot(*net) >= params.support_min_n and angle > params.support_angle_rad
     mode, count = state.mode, state.support_count
     if mode is Mode.GRASP:
         count = count + 1 if pushed else 0
@@ -244,6 +272,5 @@ def step(state: ControllerState, obs: Observation,
         mode = Mode.OPEN
 
     new = ControllerState(mode, state.grasp_type, size, fn_hat, ft_hat, count)
-    net_t = (float(net[0]), float(net[1]), float(net[2]))
     return new, Command(size, state.grasp_type, mode, None, fn_hat, ft_hat, f_min, f_max,
-                        net_t, angle, count)
+                        net, angle, count)

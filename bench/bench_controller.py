@@ -1,0 +1,116 @@
+# Cost of the controller: one law step, its parts, and a whole cycle against the virtual hand.
+"""Run: ``.venv/bin/python bench/bench_controller.py [--steps N] [--cycles N]``.
+
+``step``: the pure law on a typical tripod frame (median, p99, spread over many calls).
+Cycle parts: decompose, forward kinematics, posture decode, each timed alone.
+Whole cycle: a :class:`controller.GraspLoop` on the virtual hand through real ptys
+(FTS3 board at 50 Hz, servo bus without pacing), frame in to SYNC_WRITE out, as this
+thread's CPU time per cycle and as wall-clock latency from frame arrival. Targets:
+step < 20 us median; cycle < 2 ms CPU median (room for a 500 Hz stream).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+import fts3
+from controller import ControllerParams, ControllerState, GraspType, Mode, Observation, step
+from synergy.decoder import PostureDecoder
+from synergy.kinematics import fingertip_frames
+
+
+def _report(name: str, samples_s: list[float]) -> None:
+    us = sorted(s * 1e6 for s in samples_s)
+    q1, med, q3 = statistics.quantiles(us, n=4)
+    p99 = us[min(len(us) - 1, int(0.99 * len(us)))]
+    print(f"{name:<30} median {med:9.2f} us   p99 {p99:9.2f} us   "
+          f"IQR {q1:.2f}..{q3:.2f} us   (n={len(us)})")
+
+
+def _time_each(work: Callable[[], object], n: int) -> list[float]:
+    """Wall-clock seconds of each of ``n`` calls (includes preemption on a busy machine)."""
+    out = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        work()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def _cpu_per_call(work: Callable[[], object], n: int, batch: int = 500) -> list[float]:
+    """This thread's CPU seconds per call, one sample per batch of ``batch`` calls."""
+    out = []
+    for _ in range(max(1, n // batch)):
+        t0 = time.thread_time()
+        for _ in range(batch):
+            work()
+        out.append((time.thread_time() - t0) / batch)
+    return out
+
+
+def _frame() -> tuple[Observation, fts3.ForceFrame]:
+    rng = np.random.default_rng(0)
+    raw = np.zeros((5, 3))
+    raw[:3, 0] = -rng.uniform(0.5, 2.0, 3)  # pressing: negative normal column
+    raw[:3, 1:] = rng.normal(0.0, 0.3, (3, 2))
+    raw[3:] = np.nan
+    frame = fts3.ForceFrame(None, time.monotonic(), raw)
+    forces = fts3.decompose(frame)
+    _, pads = fingertip_frames(np.full(8, 0.3), "right", "base")
+    obs = Observation(forces.normal_n, forces.tangential_n, pads, np.eye(3), 0.02)
+    return obs, frame
+
+
+def bench_parts(n: int) -> None:
+    params = ControllerParams()
+    obs, frame = _frame()
+    state = ControllerState(Mode.GRASP, GraspType.TRIPOD, 0.07, 1.0, 0.3)
+    _report("step (wall, per call)", _time_each(lambda: step(state, obs, params), n))
+    _report("step (CPU, batches of 500)", _cpu_per_call(lambda: step(state, obs, params), n))
+    _report("fts3.decompose", _time_each(lambda: fts3.decompose(frame), n // 4))
+    q = np.full(8, 0.3)
+    _report("fingertip_frames (base)", _time_each(lambda: fingertip_frames(q, "right", "base"),
+                                                   n // 4))
+    decoder = PostureDecoder.load()
+    _report("PostureDecoder.decode", _time_each(lambda: decoder.decode("tripod", 0.07), n // 4))
+
+
+def bench_cycle(cycles: int) -> None:
+    from rh8d.hand import RH8D
+
+    from controller import FixedArmPose, GraspLoop
+    from rh8d.virtual import VirtualHand
+
+    with VirtualHand(paced=False) as hand, tempfile.TemporaryDirectory() as tmp:
+        assert hand.sensor_port is not None and hand.board is not None
+        hand.board.set_force_source(np.array([[-1.0, 0.1, 0.0]] * 3 + [[np.nan] * 3] * 2))
+        with RH8D.open(hand.control_port) as rh8d, fts3.FTS3(hand.sensor_port) as sensors:
+            for log in (None, Path(tmp) / "run.mcap"):
+                loop = GraspLoop(rh8d, sensors, PostureDecoder.load(), FixedArmPose(), log=log)
+                loop.grasp("tripod")
+                with loop:
+                    stats = loop.run(max_cycles=cycles)
+                print(f"whole cycle ({'with' if log else 'no'} MCAP log): {stats.summary()}")
+                print(f"  -> CPU median {stats.cpu_median_s * 1e6:.0f} us; latency median "
+                      f"{stats.latency_median_s * 1e6:.0f} us, p99 "
+                      f"{stats.latency_p99_s * 1e6:.0f} us")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20_000, help="law steps to time")
+    parser.add_argument("--cycles", type=int, default=250, help="loop cycles (50 Hz frames)")
+    args = parser.parse_args()
+    bench_parts(args.steps)
+    bench_cycle(args.cycles)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,385 @@
+# GraspLoop: the one impure piece; one law step per sensor frame, from frame in to SYNC_WRITE out.
+"""Runs :func:`controller.step` on a hand, paced by its fingertip sensor's frames.
+
+Each cycle: wait for the next FTS3 frame -> :func:`fts3.decompose` -> pad frames by
+forward kinematics of the hand's present positions -> ``step`` -> the posture decoder ->
+one ``RH8D.command`` (one SYNC_WRITE) -> the run log. There is no sleep and no clock of
+its own: the sensor's frames pace it, and frame intervals come from the board's clock
+when the frames carry it (``FTS3.enable_time()``), from their arrival times otherwise.
+
+Safe state. When the loop stops on a fault it stops sending and raises
+:class:`LoopStopped` (its ``__cause__`` is the original error). Every servo keeps its
+last goal, so a held object stays held, neither dropped nor squeezed harder; torque is
+left as the firmware has it (a servo that raised a hardware alert has switched itself
+off). Faults that stop it: a stalled or failed sensor stream (no frame within the
+sensor's staleness limit or ``frame_timeout_s``), a bus error or hardware alert (also
+any non-zero hardware-error register, checked every ``state_every`` cycles), and more
+than ``max_held`` consecutive frames that the law's input policy held.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+import fts3
+from controller.law import Command, ControllerState, GraspType, Mode, Observation, Request, step
+from controller.params import ControllerParams
+from controller.runlog import RunLogWriter
+from rh8d.description import ACTUATORS, Side
+from rh8d.errors import RH8DError
+from synergy.kinematics import fingertip_frames
+
+FloatArray = NDArray[np.float64]
+
+#: Cycles of timing kept for the statistics (about three minutes at 50 Hz).
+_TIMING_WINDOW = 10_000
+
+
+class ArmPose(Protocol):
+    """Where the hand is: whatever carries it (an arm, a table, a simulation)."""
+
+    def hand_orientation(self) -> FloatArray:
+        """World-from-hand-base rotation, (3, 3)."""
+        ...
+
+
+class FixedArmPose:
+    """A hand that does not move, e.g. on a table; identity = forearm along world +z (up)."""
+
+    def __init__(self, rotation: ArrayLike | None = None) -> None:
+        r = np.eye(3) if rotation is None else np.array(rotation, dtype=np.float64)
+        if r.shape != (3, 3) or not np.allclose(r @ r.T, np.eye(3), atol=1e-6) \
+                or not np.isclose(np.linalg.det(r), 1.0, atol=1e-6):
+            raise ValueError("rotation must be a 3x3 proper rotation matrix")
+        self._rotation = r
+        self._rotation.flags.writeable = False
+
+    def hand_orientation(self) -> FloatArray:
+        return self._rotation
+
+
+class HandStateLike(Protocol):
+    @property
+    def positions_rad(self) -> Mapping[str, float]: ...
+    @property
+    def hardware_errors(self) -> Mapping[str, int]: ...
+
+
+class HandLike(Protocol):
+    """What the loop needs of :class:`rh8d.hand.RH8D`."""
+
+    def read_state(self) -> HandStateLike: ...
+    def command(self, targets: Mapping[str, float],
+                speed: float | None = None) -> dict[str, float]: ...
+
+
+class SensorsLike(Protocol):
+    """What the loop needs of :class:`fts3.FTS3`."""
+
+    settings: fts3.SensorSettings
+
+    def wait_frame(self, timeout: float) -> fts3.ForceFrame: ...
+    @property
+    def stats(self) -> fts3.FTS3Stats: ...
+
+
+class PostureLike(Protocol):
+    @property
+    def targets(self) -> dict[str, float]: ...
+
+
+class DecoderLike(Protocol):
+    """What the loop needs of :class:`synergy.PostureDecoder`."""
+
+    size_range: tuple[float, float]
+    grasp_types: tuple[str, ...]
+
+    def decode(self, grasp_type: str, grasp_size_m: float,
+               latent: ArrayLike | None = None) -> PostureLike: ...
+
+
+class LoopStopped(RuntimeError):
+    """The loop stopped on a fault and left the hand in its safe state (see the module)."""
+
+
+@dataclass(frozen=True)
+class LoopStats:
+    """Cycle timing. Latency: frame arrival to SYNC_WRITE sent; CPU: this thread's CPU time
+    per cycle; jitter: standard deviation of the intervals between writes (all seconds)."""
+
+    cycles: int
+    held: int
+    missed_frames: int  # frames that arrived but were skipped (the loop fell behind)
+    sensor_missed_frames: int  # frames the board's clock says never arrived
+    latency_median_s: float
+    latency_p99_s: float
+    latency_max_s: float
+    cpu_median_s: float
+    jitter_s: float
+
+    def summary(self) -> str:
+        return (f"{self.cycles} cycles, {self.held} held, {self.missed_frames} frames missed "
+                f"(+{self.sensor_missed_frames} lost by the sensor); latency median "
+                f"{self.latency_median_s * 1e3:.2f} ms, p99 {self.latency_p99_s * 1e3:.2f} ms, "
+                f"max {self.latency_max_s * 1e3:.2f} ms; CPU median "
+                f"{self.cpu_median_s * 1e3:.3f} ms; jitter {self.jitter_s * 1e3:.2f} ms")
+
+
+def _median(values: deque[float]) -> float:
+    return statistics.median(values) if values else math.nan
+
+
+class GraspLoop:
+    """The force-feedback grasp controller running on a hand.
+
+    ``grasp(type)``, ``release()`` and ``open()`` may be called from any thread; the next
+    usable frame applies them. ``run()`` works in the caller's thread (for a bounded
+    number of cycles or until ``until(command)`` is true); ``start()`` runs it in a
+    thread and ``stop()`` ends it, raising there what stopped it.
+    """
+
+    def __init__(
+        self,
+        hand: HandLike,
+        sensors: SensorsLike,
+        decoder: DecoderLike,
+        arm: ArmPose,
+        *,
+        params: ControllerParams | None = None,
+        log: str | Path | None = None,
+        latent: ArrayLike | None = None,
+        side: Side = "right",
+        speed: float | None = None,
+        state_every: int = 5,
+        max_held: int = 10,
+        frame_timeout_s: float = 0.5,
+        initial_grasp_type: GraspType = GraspType.TRIPOD,
+    ) -> None:
+        if state_every < 1 or max_held < 0 or not frame_timeout_s > 0:
+            raise ValueError("state_every >= 1, max_held >= 0 and frame_timeout_s > 0 required")
+        self.params = (params or ControllerParams()).with_size_range(decoder.size_range)
+        self._hand, self._sensors, self._decoder, self._arm = hand, sensors, decoder, arm
+        self._latent = None if latent is None else np.asarray(latent, dtype=np.float64)
+        self._side: Side = side
+        self._speed = speed
+        self._state_every = state_every
+        self._max_held = max_held
+        self._frame_timeout_s = frame_timeout_s
+        self._state = ControllerState.initial(self.params, initial_grasp_type)
+        self._log = None if log is None else RunLogWriter(log, self.params, self._state)
+        self._lock = threading.Lock()
+        self._pending: tuple[Request, GraspType | None] = (Request.NONE, None)
+        self._last: Command | None = None
+        self._pads = fingertip_frames(np.zeros(len(ACTUATORS)), side, "base")[1]
+        self._prev_frame: fts3.ForceFrame | None = None
+        self._held_run = 0
+        self._cycles = 0
+        self._held = 0
+        self._frames_at_start: int | None = None
+        self._frames_seen = 0
+        self._sensor_missed_at_start = 0
+        self._latency: deque[float] = deque(maxlen=_TIMING_WINDOW)
+        self._cpu: deque[float] = deque(maxlen=_TIMING_WINDOW)
+        self._write_times: deque[float] = deque(maxlen=_TIMING_WINDOW)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._error: BaseException | None = None
+
+    # -- the operator ---------------------------------------------------------------------
+
+    def grasp(self, grasp_type: GraspType | str = GraspType.TRIPOD) -> None:
+        """Close on the object with this grasp type (from the present grasp size)."""
+        kind = GraspType(grasp_type)
+        if kind.value not in self._decoder.grasp_types:
+            raise ValueError(f"the decoder has no {kind.value!r} grasp; it has "
+                             f"{self._decoder.grasp_types}")
+        self._request(Request.GRASP, kind)
+
+    def release(self) -> None:
+        """Let go now (as a detected support would), opening in proportion to the squeeze."""
+        self._request(Request.RELEASE, None)
+
+    def open(self) -> None:
+        """Open the hand fully."""
+        self._request(Request.OPEN, None)
+
+    def _request(self, request: Request, grasp_type: GraspType | None) -> None:
+        with self._lock:
+            self._pending = (request, grasp_type)
+
+    @property
+    def mode(self) -> Mode:
+        """The mode of the last command sent (OPEN before the first)."""
+        with self._lock:
+            return self._state.mode
+
+    @property
+    def last_command(self) -> Command | None:
+        with self._lock:
+            return self._last
+
+    # -- running --------------------------------------------------------------------------
+
+    def run(self, max_cycles: int | None = None,
+            until: Callable[[Command], bool] | None = None) -> LoopStats:
+        """Run cycles in this thread until ``max_cycles``, ``until(command)``, or ``stop()``.
+
+        Raises :class:`LoopStopped` on a fault, after putting the hand in its safe state.
+        """
+        done = 0
+        try:
+            if self._frames_at_start is None:
+                self._begin()
+            while not self._stop.is_set() and (max_cycles is None or done < max_cycles):
+                cmd = self._cycle()
+                done += 1
+                if until is not None and until(cmd):
+                    break
+        except LoopStopped:
+            raise
+        except (fts3.FTS3Error, RH8DError) as err:
+            raise LoopStopped(f"grasp loop stopped, hand holds its last posture: {err}") from err
+        return self.stats()
+
+    def _begin(self) -> None:
+        sensor = self._sensors.stats
+        self._frames_at_start = self._frames_seen = sensor.frames
+        self._sensor_missed_at_start = sensor.missed_frames
+        self._read_hand()
+
+    def start(self) -> None:
+        """Run in a background thread until :meth:`stop`."""
+        if self._thread is not None:
+            raise RuntimeError("the loop is already running")
+        self._stop.clear()
+
+        def target() -> None:
+            try:
+                self.run()
+            except BaseException as err:  # handed to the caller by stop()
+                self._error = err
+
+        self._thread = threading.Thread(target=target, name="grasp-loop", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 2.0) -> LoopStats:
+        """End the background run; raises what stopped it if it stopped on its own."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+        if self._error is not None:
+            err, self._error = self._error, None
+            raise err
+        return self.stats()
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def close(self) -> None:
+        """Stop a background run (if any) and finish the run log."""
+        try:
+            if self._thread is not None:
+                self.stop()
+        finally:
+            if self._log is not None:
+                self._log.close()
+
+    def __enter__(self) -> GraspLoop:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, err: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    # -- one cycle ------------------------------------------------------------------------
+
+    def _cycle(self) -> Command:
+        """One frame in, one SYNC_WRITE out. Errors propagate unwrapped (``run`` wraps them)."""
+        frame = self._sensors.wait_frame(self._frame_timeout_s)
+        cpu0 = time.thread_time()
+        self._frames_seen = self._sensors.stats.frames  # this frame and every one before it
+        if self._cycles and self._cycles % self._state_every == 0:
+            self._read_hand()
+        forces = fts3.decompose(frame, self._sensors.settings)
+        with self._lock:
+            request, grasp_type = self._pending
+        obs = Observation(forces.normal_n, forces.tangential_n, self._pads,
+                          self._arm.hand_orientation(), self._interval(frame), request,
+                          grasp_type)
+        state, cmd = step(self._state, obs, self.params)
+        posture = self._decoder.decode(cmd.grasp_type.value, cmd.grasp_size_m, self._latent)
+        sent = self._hand.command(posture.targets, self._speed)
+        written = time.monotonic()
+        with self._lock:
+            self._state, self._last = state, cmd
+            if cmd.hold is None and self._pending == (request, grasp_type):
+                self._pending = (Request.NONE, None)
+        self._account(frame, cmd, written, time.thread_time() - cpu0)
+        if self._log is not None:
+            self._log.write(frame.host_time_s, obs, cmd, sent, written - frame.host_time_s)
+        if self._held_run > self._max_held:
+            raise LoopStopped(f"grasp loop stopped, hand holds its last posture: "
+                              f"{self._held_run} consecutive frames held ({cmd.hold})")
+        return cmd
+
+    def _interval(self, frame: fts3.ForceFrame) -> float:
+        """Seconds since the previous frame, on the board's clock when both carry it."""
+        prev, self._prev_frame = self._prev_frame, frame
+        if prev is None:
+            return 0.0
+        if frame.board_time_s is not None and prev.board_time_s is not None:
+            return frame.board_time_s - prev.board_time_s
+        return frame.host_time_s - prev.host_time_s
+
+    def _read_hand(self) -> None:
+        """Pad frames from the present positions (kept until the next read: forward
+        kinematics costs about a millisecond), and the hardware-error check."""
+        state = self._hand.read_state()
+        faulty = {joint: bits for joint, bits in state.hardware_errors.items() if bits}
+        if faulty:
+            raise LoopStopped(f"grasp loop stopped, hand holds its last posture: hardware "
+                              f"error registers {faulty}")
+        q = np.array([state.positions_rad[name] for name in ACTUATORS])
+        self._pads = fingertip_frames(q, self._side, "base")[1]
+
+    def _account(self, frame: fts3.ForceFrame, cmd: Command, written: float,
+                 cpu_s: float) -> None:
+        self._cycles += 1
+        self._held_run = self._held_run + 1 if cmd.hold is not None else 0
+        self._held += cmd.hold is not None
+        self._latency.append(written - frame.host_time_s)
+        self._cpu.append(cpu_s)
+        self._write_times.append(written)
+
+    def stats(self) -> LoopStats:
+        """Timing and counts since the loop began."""
+        sensor = self._sensors.stats
+        start = self._frames_seen if self._frames_at_start is None else self._frames_at_start
+        latency = sorted(self._latency)
+        intervals = np.diff(np.array(self._write_times))
+        return LoopStats(
+            cycles=self._cycles,
+            held=self._held,
+            missed_frames=max(0, self._frames_seen - start - self._cycles),
+            sensor_missed_frames=sensor.missed_frames - self._sensor_missed_at_start,
+            latency_median_s=_median(self._latency),
+            latency_p99_s=latency[min(len(latency) - 1, int(0.99 * len(latency)))]
+            if latency else math.nan,
+            latency_max_s=latency[-1] if latency else math.nan,
+            cpu_median_s=_median(self._cpu),
+            jitter_s=float(np.std(intervals)) if len(intervals) > 1 else math.nan,
+        )
