@@ -22,7 +22,7 @@ import numpy as np
 import onnxruntime as ort
 from numpy.typing import ArrayLike, NDArray
 
-from rh8d.description import POSTURE_ACTUATORS
+from rh8d.description import ACTUATOR_RANGES, POSTURE_ACTUATORS
 from synergy.grasps import GRASP_TYPES, clip_posture
 
 MODEL_KIND = "rh8d-synergy-posture-decoder"
@@ -59,6 +59,10 @@ class PostureDecoder:
         _check_signature(session, len(self.grasp_types), self.latent_dim, source)
         self.joint_names: tuple[str, ...] = POSTURE_ACTUATORS
         self._session = session
+        self._output = [OUTPUT]
+        self._zero_latent = [0.0] * self.latent_dim
+        self._lower = [ACTUATOR_RANGES[n].lower for n in POSTURE_ACTUATORS]
+        self._upper = [ACTUATOR_RANGES[n].upper for n in POSTURE_ACTUATORS]
         self._type_index = {name: i for i, name in enumerate(self.grasp_types)}
         self._onehot = np.eye(len(self.grasp_types), dtype=np.float32)
         self._feed: dict[str, NDArray[np.float32]] = {
@@ -103,7 +107,11 @@ class PostureDecoder:
     def decode(
         self, grasp_type: str, grasp_size_m: float, latent: ArrayLike | None = None
     ) -> Posture:
-        """One posture. ``latent`` defaults to the prior's mean (zeros)."""
+        """One posture. ``latent`` defaults to the prior's mean (zeros).
+
+        This is the control loop's per-frame call, so it works on Python floats rather
+        than small numpy arrays (a third of the time); it matches ``decode_batch``.
+        """
         index = self._index(grasp_type)
         size = float(grasp_size_m)
         if not math.isfinite(size):
@@ -111,11 +119,26 @@ class PostureDecoder:
         lo, hi = self.size_range
         used = min(max(size, lo), hi)
         feed = self._feed
-        feed[INPUTS[0]][0] = 0.0 if latent is None else self._latents(latent, 1)[0]
+        feed[INPUTS[0]][0] = self._zero_latent if latent is None else self._latent(latent)
         feed[INPUTS[1]][0] = self._onehot[index]
         feed[INPUTS[2]][0, 0] = used
-        q = self._run(feed)[0]
-        return Posture(dict(zip(POSTURE_ACTUATORS, q.tolist(), strict=True)), used, used != size)
+        row = self._session.run(self._output, feed)[0][0].tolist()
+        targets = {}
+        for name, value, low, high in zip(POSTURE_ACTUATORS, row, self._lower, self._upper,
+                                          strict=True):
+            if not math.isfinite(value):
+                raise ModelError(f"{self.source}: the model produced non-finite joint targets")
+            targets[name] = min(max(value, low), high)
+        return Posture(targets, used, used != size)
+
+    def _latent(self, latent: ArrayLike) -> list[float]:
+        values: list[float] = np.asarray(latent, dtype=np.float64).ravel().tolist()
+        if len(values) != self.latent_dim:
+            raise ValueError(f"latent must hold 1 x {self.latent_dim} values, got "
+                             f"{np.shape(latent)}")
+        if not all(map(math.isfinite, values)):
+            raise ValueError("latent must be finite")
+        return [min(max(v, -LATENT_LIMIT), LATENT_LIMIT) for v in values]
 
     def decode_batch(
         self,
@@ -136,7 +159,7 @@ class PostureDecoder:
         return self._run(feed)
 
     def _run(self, feed: dict[str, NDArray[np.float32]]) -> NDArray[np.float64]:
-        out = np.asarray(self._session.run([OUTPUT], feed)[0], dtype=np.float64)
+        out = np.asarray(self._session.run(self._output, feed)[0], dtype=np.float64)
         if not np.all(np.isfinite(out)):
             raise ModelError(f"{self.source}: the model produced non-finite joint targets")
         return np.asarray(clip_posture(out))

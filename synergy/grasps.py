@@ -13,7 +13,8 @@ Rules (nominal family, before variation):
   with the index (index angle + 0.05 rad) so its pad sits beside the index pad; ring and
   little curl along with the middle (middle angle + 0.10 rad).
 - **pinch** (thumb, index): the thumb comes further toward the index tip, adduction
-  0.785 -> 0.485; thumb 0 -> 0.4 and index 0 -> 0.6 of range; middle, ring and little stay open (0.05 rad, relaxed).
+  0.785 -> 0.485; thumb 0 -> 0.4 and index 0 -> 0.6 of range; middle, ring and little
+  stay open (0.05 rad, relaxed).
 - **lateral tripod** (thumb, index, middle): the thumb swings toward the side of the index
   as the hand closes (adduction 0.785 -> 0.335), thumb 0 -> 0.4 and index 0 -> 0.7 of
   range; the middle finger curls deeper than the index (index angle + 0.35 c rad) and
