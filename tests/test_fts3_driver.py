@@ -13,6 +13,8 @@ from serial.tools.list_ports_common import ListPortInfo
 from fts3 import (
     FTS3,
     CommandError,
+    ForceFrame,
+    FrameParser,
     FTS3Error,
     FTS3TimeoutError,
     RejectReason,
@@ -103,10 +105,10 @@ def test_every_command_round_trips(manual: tuple[VirtualFTS3Board, FTS3]) -> Non
     sensors.enable_time()
     assert board.timestamps
     sensors.set_epoch(1000.5)
-    board.emit()
-    assert sensors.wait_frame(1.0).board_time_s == pytest.approx(1000.5, abs=1e-9)
-    board.emit()
+    board.emit()  # one period later on the manual clock
     assert sensors.wait_frame(1.0).board_time_s == pytest.approx(1000.52, abs=1e-9)
+    board.emit()
+    assert sensors.wait_frame(1.0).board_time_s == pytest.approx(1000.54, abs=1e-9)
     sensors.disable_time()
     board.emit()
     assert sensors.wait_frame(1.0).board_time_s is None
@@ -189,7 +191,7 @@ def test_recovery_after_torn_dropped_and_garbage_lines(
     got = [next(stream) for _ in range(4)]
     for k, frame in zip([0, 2, 5, 6], got, strict=True):
         np.testing.assert_allclose(frame.forces_n, ramp(k), atol=1e-12)
-        assert frame.board_time_s == pytest.approx(0.02 * k, abs=1e-9)
+        assert frame.board_time_s == pytest.approx(0.02 * (k + 1), abs=1e-9)
     stats = sensors.stats
     assert stats.rejects_by_reason == {RejectReason.TORN: 1, RejectReason.GARBAGE: 2}
     assert stats.timestamp_gaps == 2 and stats.missed_frames == 3
@@ -303,3 +305,34 @@ def test_discovery_picks_ftdi_interface_b() -> None:
         find_fts3_port(ports[:1])
     with pytest.raises(FTS3Error, match="found /dev/cu"):
         find_fts3_port(ports)
+
+
+def test_board_answers_raw_command_lines_like_the_firmware() -> None:
+    with VirtualFTS3Board(paced=False) as board, serial.Serial(board.path, timeout=1.0) as port:
+        for line, reply in [
+            (b"bogus\r\n", b"#ERR unknown command\r\n"),
+            (b"setperiod,5\n", b"#ERR bad arguments\r\n"),
+            (b"setperiod\n", b"#ERR bad arguments\r\n"),
+            (b" SetPeriod,30 \r\n", b"#OK setperiod\r\n"),
+            (b"getversion\n", b"#OK FTS3 virtual board 1.0\r\n"),
+        ]:
+            port.write(line)
+            assert port.readline() == reply
+        assert board.period_s == 0.03
+
+
+def test_board_noise_is_seeded_and_per_axis() -> None:
+    noise = np.array([0.0, 0.01, 0.1])
+
+    def record(seed: int) -> list[bytes | None]:
+        with VirtualFTS3Board(paced=False, noise_n=noise, bias_n=0.5, seed=seed) as board:
+            return [board.emit() for _ in range(150)]
+
+    first, again, other = record(7), record(7), record(8)
+    assert first == again and first != other and None not in first
+    parser = FrameParser()
+    frames = [e for line in first if line for e in parser.feed(line) if isinstance(e, ForceFrame)]
+    stack = np.stack([frame.forces_n for frame in frames])
+    np.testing.assert_array_equal(stack[:, :, 0], 0.5)  # no noise on x
+    np.testing.assert_allclose(stack.std(axis=(0, 1)), noise, atol=0.01, rtol=0.2)
+    np.testing.assert_allclose(stack.mean(axis=(0, 1)), 0.5, atol=0.02)

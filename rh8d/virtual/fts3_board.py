@@ -6,7 +6,9 @@ Two clocks: ``paced=True`` (default) streams on a timer thread that sleeps to de
 only when a simulator calls :meth:`emit`, and the board clock then advances one period per
 frame. Forces come from a settable source (a constant, or a callable of board time in
 seconds) or from ``emit(forces)``; all are newtons in the sensor frame, which under the
-default :class:`fts3.SensorSettings` is the pad frame (pressing gives a negative X).
+default :class:`fts3.SensorSettings` is the pad frame (pressing gives a negative X). With
+the manual clock the source is called only from ``emit`` (and ``calibrate`` tares the
+last frame's forces); with the timer thread it is called from that thread.
 
 What the board reads is ``force + bias - tare + noise`` (noise seeded), rounded to 1 mN.
 Faults (:class:`TornLines`, :class:`DroppedLines`, :class:`EmptySensor`,
@@ -199,13 +201,13 @@ class VirtualFTS3Board:
         """Send one frame now (the manual clock's tick); returns the bytes sent, or None.
 
         ``forces_n`` overrides the force source for this frame. Without a timer thread the
-        board clock then advances by one period.
+        board clock first advances by one period, so frame k is stamped k periods after
+        start, as with the timer (k = 1, 2, ...).
         """
         with self._lock:
-            line = self._frame(self._uptime_s(), forces_n)
             if not self._paced:
                 self._manual_uptime_s += self._period_s
-        return line
+            return self._frame(self._uptime_s(), forces_n)
 
     def _uptime_s(self) -> float:
         return time.monotonic() - self._t0 if self._paced else self._manual_uptime_s
@@ -297,7 +299,10 @@ class VirtualFTS3Board:
     def _execute(self, command: Command) -> str:
         name = command.name
         if name is CommandName.CALIBRATE:
-            self._tare = self._forces_at(self.board_time_s()) + self._bias
+            # Manual clock: tare what the last frame carried, so the source is only ever
+            # called from emit(), on the simulator's thread.
+            forces = self._forces_at(self.board_time_s()) if self._paced else self._last_forces
+            self._tare = forces + self._bias
         elif name is CommandName.ENABLE_TIME:
             self._timestamps = True
         elif name is CommandName.DISABLE_TIME:
