@@ -50,6 +50,7 @@ class PhysicsPlant:
         self._setpoint = world.actuator_positions()
         self._commands: list[ServoCommand | None] = [None] * len(ACTUATORS)
         self._thermal = [ThermalModel() for _ in ACTUATORS]
+        self._effort = np.full(len(ACTUATORS), np.nan)
         self._readings = self._read(0.0)
 
     def command(self, index: int, command: ServoCommand) -> None:
@@ -69,7 +70,9 @@ class PhysicsPlant:
             top = min(cmd.speed_raw * self._speed_unit_ticks_s or math.inf, NO_LOAD_SPEED_TICKS_S)
             reach = top * abs(self._rad_per_tick[i]) * dt
             self._setpoint[i] += float(np.clip(goal - self._setpoint[i], -reach, reach))
-        self.world.set_effort_fractions(effort)
+        if not np.array_equal(effort, self._effort):
+            self.world.set_effort_fractions(effort)
+            self._effort = effort
         self.world.set_actuator_targets(self._setpoint)
         self._readings = self._read(dt)
 

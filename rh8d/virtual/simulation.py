@@ -47,8 +47,10 @@ from rh8d.virtual.world import TIMESTEP_S, FloatArray, Pose, World
 
 #: Standard deviation of the board's noise per axis, N (an assumption: a few mN).
 DEFAULT_SENSOR_NOISE_N = 0.003
-#: How often the virtual servos take a new goal and report, seconds of simulated time.
-DEFAULT_SERVO_UPDATE_S = 0.01
+#: How often the virtual servos take a new goal and report, seconds of simulated time: once
+#: a frame, since a host reads and writes them once a frame (the world's position actuators
+#: are the servos' fast inner loop).
+DEFAULT_SERVO_UPDATE_S = 0.02
 #: A frame later than this behind its real-time deadline resets the schedule (no catch-up).
 _MAX_LAG_S = 0.1
 

@@ -565,7 +565,7 @@ class World:
         out: FloatArray = _as_array(target, (3,), "target") - rot @ centre
         return out
 
-    def place_open_hand(self, *, below_top_m: float = 0.035) -> Pose:
+    def place_open_hand(self, *, below_top_m: float = 0.02) -> Pose:
         """Reset with the hand open (``TRIPOD_OPEN``) around the object's top, a top grasp.
 
         The pads' centroid at ``TRIPOD_CONTACT`` sits ``below_top_m`` under the object's
@@ -579,7 +579,7 @@ class World:
         self.reset(flange_pos=pos, flange_quat=quat, q8=TRIPOD_OPEN)
         return Pose(pos, quat)
 
-    def scripted_grasp(self, squeeze: Vec = TRIPOD_FIRM, *, below_top_m: float = 0.035,
+    def scripted_grasp(self, squeeze: Vec = TRIPOD_FIRM, *, below_top_m: float = 0.02,
                        close_s: float = 0.4) -> Pose:
         """:meth:`place_open_hand`, then close to ``squeeze`` open-loop (no controller).
 
