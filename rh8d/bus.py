@@ -1,0 +1,415 @@
+# The Dynamixel 2.0 bus over a serial port: one lock, real timeouts, bounded retries, typed errors.
+"""``Bus``: every instruction of the RH8D's servo bus as a method that returns values or raises.
+
+How a transaction runs, and why:
+
+* It holds the bus's one ``threading.Lock`` from request to last reply, so threads that
+  share a bus never interleave packets.
+* Stale input is flushed before the request, so an old reply cannot answer a new question.
+* Replies are read with pyserial's blocking ``read`` (select, never a spin): the 7-byte
+  prefix, then exactly the length it announces (plus the next reply's prefix when one is
+  due). The whole transaction has a deadline of wire time (10 bits a byte at ``baudrate``)
+  for the request and every expected reply, one ``return_delay_s`` per reply, and
+  ``latency_s`` of allowance for USB and OS scheduling.
+* A reply must come from the expected id with the expected length and a valid CRC; anything
+  else is a :class:`~rh8d.errors.CrcError`, a missing reply a
+  :class:`~rh8d.errors.BusTimeoutError`. Both are retried up to ``retries`` times, after the
+  line has been drained; then the last error is raised. Nothing is ever returned from a
+  failed read.
+* A status packet with error bits raises :class:`~rh8d.errors.StatusPacketError` (not
+  retried: asking again gets the same answer) except the CRC bit, which means the servo got
+  a corrupted request and is retried. The alert bit raises
+  :class:`~rh8d.errors.HardwareAlert` with the servo's hardware-error register decoded,
+  unless the call passes ``alerts=False``.
+
+Only Protocol 2.0 is implemented; ``protocol_version`` is a setting so that 1.0 can be added.
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple, NoReturn
+
+import serial
+
+from rh8d.control_table import ACTUATOR, Block, Register, plan_block
+from rh8d.description import ACTUATORS
+from rh8d.errors import BusTimeoutError, CrcError, HardwareAlert, StatusPacketError
+from rh8d.latency import check_latency
+from rh8d.protocol import (
+    BROADCAST_ID,
+    HEADER,
+    PROTOCOL_VERSION,
+    Decoder,
+    StatusError,
+    StatusPacket,
+    encode_bulk_read,
+    encode_bulk_write,
+    encode_clear,
+    encode_factory_reset,
+    encode_ping,
+    encode_read,
+    encode_reboot,
+    encode_sync_read,
+    encode_sync_write,
+    encode_write,
+)
+
+BITS_PER_BYTE = 10  # 8N1
+_PREFIX = 7  # header, id, two length bytes
+_STATUS_OVERHEAD = 11  # prefix, instruction, error, CRC
+_DRAIN_LIMIT_S = 0.25
+
+
+def device_name(id: int) -> str | None:
+    """What device ``id`` is on an RH8D: a joint name, "main board", or None."""
+    for board in (30, 40):
+        if id == board:
+            return "main board"
+        if board < id <= board + len(ACTUATORS):
+            return ACTUATORS[id - board - 1]
+    return None
+
+
+class PingReply(NamedTuple):
+    id: int
+    model_number: int
+    firmware: int
+
+
+@dataclass
+class IdStats:
+    """Per device: replies accepted, and what went wrong waiting for its replies."""
+
+    received: int = 0
+    timeouts: int = 0
+    crc_errors: int = 0
+    status_errors: int = 0
+
+
+@dataclass
+class BusStats:
+    """Counts since the bus opened. ``recovered``: transactions a retry saved; ``failed``: not."""
+
+    sent: int = 0
+    received: int = 0
+    retries: int = 0
+    recovered: int = 0
+    failed: int = 0
+    crc_errors: int = 0
+    timeouts: int = 0
+    status_errors: int = 0
+    garbage_bytes: int = 0
+    per_id: dict[int, IdStats] = field(default_factory=dict)
+
+    def of(self, id: int) -> IdStats:
+        return self.per_id.setdefault(id, IdStats())
+
+
+class Bus:
+    """A Protocol 2.0 bus on ``port``: a port name, a pyserial URL, or an open serial object.
+
+    A bus opened from a name or URL owns its port and closes it; an object passed in is left
+    open. On a ``ttyUSB`` port the FTDI latency timer is checked (warns above 1 ms).
+    """
+
+    def __init__(
+        self,
+        port: str | serial.SerialBase,
+        *,
+        baudrate: int = 1_000_000,
+        retries: int = 3,
+        latency_s: float = 0.01,
+        return_delay_s: float = 0.0005,
+        protocol_version: float = PROTOCOL_VERSION,
+    ) -> None:
+        if protocol_version != PROTOCOL_VERSION:
+            raise NotImplementedError(
+                f"protocol version {protocol_version} is not implemented; only 2.0 is "
+                "(switch the hand to Protocol 2.0)"
+            )
+        if retries < 0:
+            raise ValueError(f"retries must be >= 0, got {retries}")
+        if not (latency_s > 0 and return_delay_s >= 0):
+            raise ValueError("latency_s must be > 0 and return_delay_s >= 0 seconds")
+        self.retries = retries
+        self.latency_s = latency_s
+        self.return_delay_s = return_delay_s
+        self.protocol_version = protocol_version
+        if isinstance(port, str):
+            self._port: Any = serial.serial_for_url(port, baudrate=baudrate, timeout=latency_s)
+            self._owns_port = True
+        else:
+            self._port = port
+            self._owns_port = False
+        self.port_name: str = str(getattr(self._port, "port", port))
+        check_latency(self.port_name, self._port)
+        self.baudrate: int = int(getattr(self._port, "baudrate", baudrate) or baudrate)
+        self._byte_s = BITS_PER_BYTE / self.baudrate
+        self._lock = threading.Lock()
+        self._stats = BusStats()
+        self._rx = bytearray()
+        self._decoder = Decoder()
+
+    # Statistics and life cycle.
+
+    @property
+    def stats(self) -> BusStats:
+        """A snapshot of the counters."""
+        with self._lock:
+            return copy.deepcopy(self._stats)
+
+    def reset_stats(self) -> None:
+        with self._lock:
+            self._stats = BusStats()
+
+    def close(self) -> None:
+        with self._lock:
+            if self._owns_port:
+                self._port.close()
+
+    def __enter__(self) -> Bus:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # Instructions.
+
+    def ping(self, id: int) -> PingReply:
+        """The device's model number and firmware version; BusTimeoutError if it is absent."""
+        (packet,) = self._transact(encode_ping(id), [(id, 3)], alerts=False)
+        p = packet.params
+        return PingReply(id, p[0] | p[1] << 8, p[2])
+
+    def scan(self, ids: Iterable[int]) -> dict[int, PingReply]:
+        """Ping each id; the ones that answered. Other bus errors still raise."""
+        found = {}
+        for id in ids:
+            try:
+                found[id] = self.ping(id)
+            except BusTimeoutError:
+                continue
+        return found
+
+    def read(self, id: int, register: Register, *, alerts: bool = True) -> int:
+        """One register's raw value."""
+        return self.read_many(id, [register], alerts=alerts)[register.name]
+
+    def read_many(
+        self, id: int, registers: Iterable[Register], *, alerts: bool = True
+    ) -> dict[str, int]:
+        """Several registers of one device with one READ of the block that spans them."""
+        block = plan_block(registers)
+        (packet,) = self._transact(
+            encode_read(id, block.address, block.length), [(id, block.length)], alerts=alerts
+        )
+        return block.extract(packet.params)
+
+    def write(self, id: int, register: Register, value: int, *, alerts: bool = True) -> None:
+        """Write one register (a multi-byte one in one piece). No reply from BROADCAST_ID."""
+        self.write_many(id, {register: value}, alerts=alerts)
+
+    def write_many(
+        self, id: int, values: Mapping[Register, int], *, alerts: bool = True
+    ) -> None:
+        """Write adjacent registers of one device in one WRITE."""
+        block, data = _pack(values)
+        replies = [] if id == BROADCAST_ID else [(id, 0)]
+        self._transact(encode_write(id, block.address, data), replies, alerts=alerts)
+
+    def sync_read(
+        self, ids: Sequence[int], registers: Iterable[Register], *, alerts: bool = True
+    ) -> dict[int, dict[str, int]]:
+        """The same registers of several devices with one SYNC_READ: ``{id: {name: value}}``."""
+        block = plan_block(registers)
+        packets = self._transact(
+            encode_sync_read(ids, block.address, block.length),
+            [(id, block.length) for id in ids],
+            alerts=alerts,
+        )
+        return {p.id: block.extract(p.params) for p in packets}
+
+    def sync_write(self, values: Mapping[int, Mapping[Register, int]]) -> None:
+        """The same registers to several devices with one SYNC_WRITE (nobody replies)."""
+        packed = {id: _pack(regs) for id, regs in values.items()}
+        blocks = {(b.address, b.length) for b, _ in packed.values()}
+        if len(blocks) != 1:
+            raise ValueError("sync_write needs the same registers for every id; use bulk_write")
+        ((address, length),) = blocks
+        data = {id: d for id, (_, d) in packed.items()}
+        self._transact(encode_sync_write(address, length, data), [], alerts=False)
+
+    def bulk_read(
+        self, requests: Mapping[int, Iterable[Register]], *, alerts: bool = True
+    ) -> dict[int, dict[str, int]]:
+        """Different registers of several devices with one BULK_READ."""
+        blocks = {id: plan_block(regs) for id, regs in requests.items()}
+        items = [(id, b.address, b.length) for id, b in blocks.items()]
+        packets = self._transact(
+            encode_bulk_read(items), [(id, n) for id, _, n in items], alerts=alerts
+        )
+        return {p.id: blocks[p.id].extract(p.params) for p in packets}
+
+    def bulk_write(self, values: Mapping[int, Mapping[Register, int]]) -> None:
+        """Different registers to several devices with one BULK_WRITE (nobody replies)."""
+        items = [(id, b.address, d) for id, (b, d) in ((i, _pack(v)) for i, v in values.items())]
+        self._transact(encode_bulk_write(items), [], alerts=False)
+
+    def reboot(self, id: int) -> None:
+        """Restart the device (RAM registers back to defaults, faults cleared)."""
+        self._transact(encode_reboot(id), [] if id == BROADCAST_ID else [(id, 0)], alerts=False)
+
+    def factory_reset(self, id: int, mode: int = 0xFF) -> None:
+        """Every register to its default (mode 0x01 keeps the id, 0x02 the id and baud rate)."""
+        replies = [] if id == BROADCAST_ID else [(id, 0)]
+        self._transact(encode_factory_reset(id, mode), replies, alerts=False)
+
+    def clear(self, id: int, option: int = 0x01) -> None:
+        """CLEAR: option 0x01 resets the multi-turn position; 0x02 clears hardware errors."""
+        replies = [] if id == BROADCAST_ID else [(id, 0)]
+        self._transact(encode_clear(id, option), replies, alerts=False)
+
+    # The transaction.
+
+    def _transact(
+        self, request: bytes, replies: Sequence[tuple[int, int]], *, alerts: bool
+    ) -> list[StatusPacket]:
+        with self._lock:
+            packets = self._with_retries(request, replies)
+            if alerts:
+                for packet in packets:
+                    if packet.alert:
+                        raise HardwareAlert(packet.id, device_name(packet.id),
+                                            self._hardware_error(packet.id))
+            return packets
+
+    def _hardware_error(self, id: int) -> int:
+        register = ACTUATOR["hardware_error"]
+        request = encode_read(id, register.address, register.size)
+        (packet,) = self._with_retries(request, [(id, register.size)])
+        return packet.params[0]
+
+    def _with_retries(
+        self, request: bytes, replies: Sequence[tuple[int, int]]
+    ) -> list[StatusPacket]:
+        stats = self._stats
+        for attempt in range(self.retries + 1):
+            if attempt:
+                stats.retries += 1
+            try:
+                packets = self._attempt(request, replies)
+            except (BusTimeoutError, CrcError) as exc:
+                error = exc
+                self._drain()
+                continue
+            except StatusPacketError:
+                self._drain()
+                stats.failed += 1
+                raise
+            if attempt:
+                stats.recovered += 1
+            return packets
+        stats.failed += 1
+        raise error
+
+    def _attempt(self, request: bytes, replies: Sequence[tuple[int, int]]) -> list[StatusPacket]:
+        port = self._port
+        port.reset_input_buffer()
+        self._rx.clear()
+        port.write(request)
+        self._stats.sent += 1
+        if not replies:
+            return []
+        expected = sum(_STATUS_OVERHEAD + _max_stuffed(n) for _, n in replies)
+        budget = ((len(request) + expected) * self._byte_s
+                  + len(replies) * self.return_delay_s + self.latency_s)
+        deadline = time.monotonic() + budget
+        last = len(replies) - 1
+        return [
+            self._receive(id, length, _PREFIX if i < last else 0, deadline)
+            for i, (id, length) in enumerate(replies)
+        ]
+
+    def _receive(self, id: int, length: int, lookahead: int, deadline: float) -> StatusPacket:
+        """The status packet of ``id`` with ``length`` parameter bytes, or an error."""
+        buf, stats = self._rx, self._stats
+        self._fill(_PREFIX, _PREFIX, deadline, id)
+        start = buf.find(HEADER)
+        while start != 0:  # resync: whatever precedes a header is line noise
+            dropped = len(buf) - 3 if start < 0 else start
+            stats.garbage_bytes += dropped
+            del buf[:dropped]
+            self._fill(_PREFIX, _PREFIX, deadline, id)
+            start = buf.find(HEADER)
+        announced = buf[5] | buf[6] << 8
+        if buf[4] != id or not 4 <= announced <= 4 + _max_stuffed(length):
+            self._framing_error(id, f"expected a reply from id {id} with {length} bytes of data, "
+                                f"got a prefix naming id {buf[4]} and length {announced}")
+        total = _PREFIX + announced
+        self._fill(total + lookahead, total, deadline, id)
+        frame = bytes(buf[:total])
+        del buf[:total]
+        events = self._decoder.feed(frame)
+        packet = events[0] if len(events) == 1 else None
+        if not isinstance(packet, StatusPacket) or self._decoder.pending():
+            self._decoder = Decoder()
+            self._framing_error(id, f"corrupted reply from id {id}: {frame.hex(' ')}", frame)
+        code = packet.status_error
+        if code is StatusError.CRC:
+            self._framing_error(id, f"servo {id} received a corrupted request (CRC status)")
+        if code is not None:
+            stats.status_errors += 1
+            stats.of(id).status_errors += 1
+            raise StatusPacketError(id, packet.error)
+        if len(packet.params) != length:
+            self._framing_error(id, f"reply from id {id} has {len(packet.params)} bytes of data, "
+                                f"expected {length}", frame)
+        stats.received += 1
+        stats.of(id).received += 1
+        return packet
+
+    def _fill(self, want: int, need: int, deadline: float, id: int) -> None:
+        """Read until the buffer holds ``want`` bytes or time is up; below ``need``: timeout."""
+        buf = self._rx
+        missing = want - len(buf)
+        if missing > 0:
+            remaining = deadline - time.monotonic()
+            if remaining > 0:
+                self._port.timeout = remaining
+                buf += self._port.read(missing)
+        if len(buf) < need:
+            self._stats.timeouts += 1
+            self._stats.of(id).timeouts += 1
+            raise BusTimeoutError(
+                f"no complete reply from id {id} on {self.port_name} "
+                f"(got {len(buf)} of {need} bytes in time)", (id,)
+            )
+
+    def _framing_error(self, id: int, message: str, raw: bytes = b"") -> NoReturn:
+        self._stats.crc_errors += 1
+        self._stats.of(id).crc_errors += 1
+        raise CrcError(message, id, raw)
+
+    def _drain(self) -> None:
+        """After a failure: discard input until the line has been quiet for ``latency_s``."""
+        port = self._port
+        port.timeout = self.latency_s
+        stop = time.monotonic() + _DRAIN_LIMIT_S
+        while port.read(4096) and time.monotonic() < stop:
+            pass
+        self._rx.clear()
+
+
+def _max_stuffed(length: int) -> int:
+    """The most a status body with ``length`` data bytes can stuff to, minus the fixed 2."""
+    return length + (length + 2) // 3
+
+
+def _pack(values: Mapping[Register, int]) -> tuple[Block, bytes]:
+    block = plan_block(values)
+    return block, block.pack({r.name: v for r, v in values.items()})
