@@ -1,2 +1,38 @@
 # Seed Robotics RH8D hand driver: Dynamixel 2.0 bus, the hand as named joints, the virtual hand.
-"""rh8d: bus driver, hand model and virtual RH8D."""
+"""rh8d: the RH8D's bus driver and hand model (the emulated hand is :mod:`rh8d.virtual`)."""
+
+from rh8d.bus import Bus, BusStats, IdStats, PingReply
+from rh8d.calibration import Calibration, JointCalibration
+from rh8d.errors import (
+    BusError,
+    BusTimeoutError,
+    CalibrationError,
+    CrcError,
+    HardwareAlert,
+    HardwareFault,
+    RH8DError,
+    StatusPacketError,
+)
+from rh8d.hand import RH8D, HandState, PalmSensors
+from rh8d.latency import LatencyTimerWarning
+
+__all__ = [
+    "RH8D",
+    "Bus",
+    "BusError",
+    "BusStats",
+    "BusTimeoutError",
+    "Calibration",
+    "CalibrationError",
+    "CrcError",
+    "HandState",
+    "HardwareAlert",
+    "HardwareFault",
+    "IdStats",
+    "JointCalibration",
+    "LatencyTimerWarning",
+    "PalmSensors",
+    "PingReply",
+    "RH8DError",
+    "StatusPacketError",
+]

@@ -1,0 +1,192 @@
+# The RH8D as eight named joints in radians: one SYNC_READ for the state, one SYNC_WRITE a command.
+"""``RH8D``: the hand over a :class:`~rh8d.bus.Bus`, in joint names and SI units.
+
+IDs: right hand main board 30, actuators 31-38; left hand 40 and 41-48, in the order of
+:data:`rh8d.description.ACTUATORS`. Angles go through the :class:`~rh8d.calibration.Calibration`.
+
+Safe state: :meth:`RH8D.close` stops every joint where it is (goal := present position, torque
+left as it was) before closing the port, so nothing keeps moving after a program ends and
+nothing goes limp and drops what it holds. Use :meth:`RH8D.torque` to have torque switched
+off when a block ends.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import serial
+
+from rh8d.bus import Bus
+from rh8d.calibration import Calibration
+from rh8d.control_table import ACTUATOR, ACTUATOR_STATE_BLOCK, MAIN_BOARD
+from rh8d.description import ACTUATORS, Side
+
+MAIN_BOARD_ID = {"right": 30, "left": 40}
+_GOAL = ACTUATOR["goal_position"]
+_SPEED = ACTUATOR["goal_speed"]
+_TORQUE = ACTUATOR["torque_enable"]
+_ERROR = ACTUATOR["hardware_error"]
+_CURRENT_LIMIT = ACTUATOR["current_limit"]
+_PALM = (MAIN_BOARD["palm_ir_distance"], MAIN_BOARD["capacitive_1"], MAIN_BOARD["capacitive_2"])
+
+
+@dataclass(frozen=True)
+class HandState:
+    """One reading of all eight actuators, by joint name; ``time_s`` is time.monotonic()."""
+
+    time_s: float
+    positions_rad: dict[str, float]
+    goals_rad: dict[str, float]
+    speeds_rad_s: dict[str, float]
+    currents_ma: dict[str, int]
+    temperatures_c: dict[str, int]
+    moving: dict[str, bool]
+    hardware_errors: dict[str, int]
+
+
+@dataclass(frozen=True)
+class PalmSensors:
+    """Main-board sensors as raw counts (their physical units are not documented)."""
+
+    ir_distance: int
+    capacitive: tuple[int, int]
+
+
+class RH8D:
+    """A Seed Robotics RH8D on a bus. Use :meth:`open`; a context manager closes it."""
+
+    def __init__(
+        self, bus: Bus, side: Side = "right", *, calibration: Calibration | None = None
+    ) -> None:
+        if side not in MAIN_BOARD_ID:
+            raise ValueError(f"side must be 'right' or 'left', got {side!r}")
+        self.bus = bus
+        self.side = side
+        self.calibration = calibration if calibration is not None else Calibration()
+        self.board_id = MAIN_BOARD_ID[side]
+        self.ids: dict[str, int] = {n: self.board_id + 1 + i for i, n in enumerate(ACTUATORS)}
+        self._id_list = list(self.ids.values())
+        self._closed = False
+
+    @classmethod
+    def open(
+        cls,
+        port: str | serial.SerialBase,
+        side: Side = "right",
+        *,
+        calibration: Calibration | str | Path | None = None,
+        baudrate: int = 1_000_000,
+        retries: int = 3,
+    ) -> RH8D:
+        """Open the hand on ``port``; ``calibration`` may be a model or a JSON file's path."""
+        if isinstance(calibration, str | Path):
+            calibration = Calibration.load(calibration)
+        return cls(Bus(port, baudrate=baudrate, retries=retries), side, calibration=calibration)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return ACTUATORS
+
+    def read_state(self) -> HandState:
+        """All actuators with one SYNC_READ of the 40-byte block from address 30.
+
+        Hardware faults are reported in ``hardware_errors`` rather than raised, so the state
+        can always be read; a failed read raises a :class:`~rh8d.errors.BusError`.
+        """
+        raw = self.bus.sync_read(self._id_list, ACTUATOR_STATE_BLOCK.registers, alerts=False)
+        now = time.monotonic()
+        joints = self.calibration.joints
+        by_name = {name: raw[id] for name, id in self.ids.items()}
+        return HandState(
+            time_s=now,
+            positions_rad={n: joints[n].to_rad(r["present_position"]) for n, r in by_name.items()},
+            goals_rad={n: joints[n].to_rad(r["goal_position"]) for n, r in by_name.items()},
+            speeds_rad_s={n: self.calibration.units_to_speed(n, r["present_speed"])
+                          for n, r in by_name.items()},
+            currents_ma={n: r["present_current"] for n, r in by_name.items()},
+            temperatures_c={n: r["present_temperature"] for n, r in by_name.items()},
+            moving={n: bool(r["moving"]) for n, r in by_name.items()},
+            hardware_errors={n: r["hardware_error"] for n, r in by_name.items()},
+        )
+
+    def command(self, targets: Mapping[str, float], speed: float | None = None) -> dict[str, float]:
+        """Move the named joints to ``targets`` (radians) with one SYNC_WRITE of goal and speed.
+
+        Targets are clamped to each joint's limits; ``speed`` (rad/s, None = the servos'
+        maximum) applies to every joint. Returns the angle each joint was sent, after clamping
+        and rounding to a tick. ValueError for an unknown joint or a non-finite number, in
+        which case nothing is sent.
+        """
+        self._check_names(targets)
+        joints = self.calibration.joints
+        ticks = {name: joints[name].to_ticks(angle) for name, angle in targets.items()}
+        units = {
+            name: 0 if speed is None else self.calibration.speed_to_units(name, speed)
+            for name in targets
+        }
+        if ticks:
+            self.bus.sync_write(
+                {self.ids[n]: {_GOAL: ticks[n], _SPEED: units[n]} for n in ticks}
+            )
+        return {name: joints[name].to_rad(t) for name, t in ticks.items()}
+
+    def clear_errors(self) -> None:
+        """Zero every actuator's hardware-error register (one SYNC_WRITE); torque stays off
+        after a shutdown until the next goal or torque-enable write."""
+        self.bus.sync_write({id: {_ERROR: 0} for id in self._id_list})
+
+    def set_torque(self, enabled: bool) -> None:
+        """Switch every actuator's torque on or off (one SYNC_WRITE)."""
+        self.bus.sync_write({id: {_TORQUE: int(enabled)} for id in self._id_list})
+
+    @contextmanager
+    def torque(self) -> Iterator[RH8D]:
+        """Torque on for the block, off when it ends (also on an exception)."""
+        self.set_torque(True)
+        try:
+            yield self
+        finally:
+            self.set_torque(False)
+
+    def set_current_limits(self, limits_ma: Mapping[str, int] | None = None) -> None:
+        """Write current limits in mA (default: the calibration's) with one SYNC_WRITE."""
+        if limits_ma is None:
+            limits_ma = {n: j.current_limit_ma for n, j in self.calibration.joints.items()}
+        self._check_names(limits_ma)
+        self.bus.sync_write({self.ids[n]: {_CURRENT_LIMIT: int(v)} for n, v in limits_ma.items()})
+
+    def read_palm_sensors(self) -> PalmSensors:
+        """Palm IR distance and the two capacitive sensors, with one READ of the main board."""
+        values = self.bus.read_many(self.board_id, _PALM)
+        return PalmSensors(values["palm_ir_distance"],
+                           (values["capacitive_1"], values["capacitive_2"]))
+
+    def hold(self) -> dict[str, float]:
+        """Stop every joint where it is now (goal := present position); the angles held."""
+        state = self.read_state()
+        return self.command(state.positions_rad)
+
+    def close(self) -> None:
+        """Stop every joint where it is, then close the bus (see the module docstring)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.hold()
+        finally:
+            self.bus.close()
+
+    def __enter__(self) -> RH8D:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _check_names(self, names: Mapping[str, object]) -> None:
+        unknown = [n for n in names if n not in self.ids]
+        if unknown:
+            raise ValueError(f"unknown joint name(s) {unknown}; the joints are {list(ACTUATORS)}")
