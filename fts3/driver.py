@@ -21,7 +21,6 @@ import serial
 from fts3.codec import FrameParser, encode_command, encode_set_epoch
 from fts3.errors import CommandError, FTS3Error, FTS3TimeoutError, StaleStreamError
 from fts3.frames import (
-    MIN_PERIOD_MS,
     CommandName,
     Event,
     FloatArray,
@@ -129,6 +128,8 @@ class FTS3:
         """The newest frame not yet returned by this method, waiting for one if needed.
 
         A slow caller gets the newest frame, not a backlog (use ``frames()`` for every one).
+        Raises StaleStreamError when no frame came for ``stale_after_s``, FTS3TimeoutError
+        when none came within ``timeout``, FTS3Error once closed or the port failed.
         """
         deadline = time.monotonic() + timeout
         with self._cond:
@@ -147,7 +148,8 @@ class FTS3:
         """Every frame from now on, in order; ends when the driver closes.
 
         Frames are queued from this call on (up to ``queue_size``); a consumer that falls
-        further behind loses the oldest ones, counted in ``stats.dropped``.
+        further behind loses the oldest ones, counted in ``stats.dropped``. One consumer at
+        a time: a second call restarts the queue. Raises StaleStreamError like ``wait_frame``.
         """
         with self._cond:
             self._queue.clear()
@@ -210,9 +212,7 @@ class FTS3:
         self.clear_tare()
 
     def set_period(self, ms: int) -> None:
-        """Streaming period in whole milliseconds, at least 20 (the board's limit)."""
-        if ms < MIN_PERIOD_MS:
-            raise ValueError(f"the FTS3 period must be at least {MIN_PERIOD_MS} ms, got {ms}")
+        """Streaming period in whole milliseconds, at least 20 (else ValueError, nothing sent)."""
         self._command(encode_command(CommandName.SET_PERIOD, ms))
         self._period_s = ms / 1000.0
 
