@@ -16,8 +16,10 @@ from hypothesis import strategies as st
 from fts3 import FTS3
 from rh8d import description as desc
 from rh8d import protocol
-from rh8d.calibration import DEFAULT_CURRENT_LIMIT_MA, Calibration
+from rh8d.calibration import DEFAULT_CURRENT_LIMIT_MA, MX_SPEED_UNIT_TICKS_S, Calibration
 from rh8d.virtual import objects
+from rh8d.virtual.physics_plant import PhysicsPlant
+from rh8d.virtual.plant import ServoCommand
 from rh8d.virtual.simulation import Simulation, SimulationError
 from rh8d.virtual.world import (
     STALL_CURRENT_MA,
@@ -224,6 +226,7 @@ def test_reset_changes_object_mass_and_friction() -> None:
         (lambda w: w.add_mass("cotton_ball", -1.0), "cannot add"),
         (lambda w: w.person_hold((0, 0, 0), max_force_n=0.0), "positive"),
         (lambda w: w.pad_frames_at(np.zeros(8), frame="palm"), "frame"),
+        (lambda w: w.set_actuator_targets(np.ones(8), ramp_s=-1.0), "ramp_s"),
     ],
 )
 def test_bad_input_is_a_typed_error_and_changes_nothing(call: object, message: str) -> None:
@@ -239,6 +242,16 @@ def test_bad_input_is_a_typed_error_and_changes_nothing(call: object, message: s
 def test_unknown_catalog_object_is_named_in_the_error() -> None:
     with pytest.raises(KeyError, match="catalog has"):
         World("piano")
+
+
+def test_a_target_ramp_moves_the_setpoint_linearly_over_its_time() -> None:
+    world = World("cotton_ball")
+    goal = np.array([0.0, 0.0, 0.0, 0.5, 0.4, 1.0, 1.0, 1.0])
+    world.set_actuator_targets(goal, ramp_s=0.1)
+    world.step(_steps(0.05))
+    np.testing.assert_allclose(world.actuator_targets(), goal / 2, atol=1e-12)
+    world.step(_steps(0.1))
+    np.testing.assert_allclose(world.actuator_targets(), goal, atol=1e-12)
 
 
 def test_targets_beyond_the_range_are_clipped() -> None:
@@ -383,3 +396,71 @@ def test_frame_callbacks_see_sim_time_and_their_errors_stop_the_thread() -> None
 def test_bad_simulation_settings_are_refused(kwargs: dict[str, float]) -> None:
     with pytest.raises(ValueError):
         Simulation("cotton_ball", **kwargs)  # type: ignore[arg-type]
+
+
+# -- PhysicsPlant on its own: ticks in, the world's motion out --
+
+_JOINTS = Calibration.model_validate({}).joints
+
+
+def _command(ticks: int, *, speed_raw: int = 0, torque: bool = True,
+             torque_limit_raw: int = 1023) -> ServoCommand:
+    return ServoCommand(goal_ticks=ticks, speed_raw=speed_raw, torque_enabled=torque,
+                        torque_limit_raw=torque_limit_raw,
+                        current_limit_ma=DEFAULT_CURRENT_LIMIT_MA)
+
+
+def _run_plant(plant: PhysicsPlant, seconds: float) -> None:
+    for _ in range(round(seconds / 0.02)):
+        plant.world.step(_steps(0.02))
+        plant.advance(0.02)
+
+
+_PLANT = PhysicsPlant(World("cotton_ball"))
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.lists(st.integers(0, 4095), min_size=8, max_size=8))
+def test_plant_servos_reach_their_goal_ticks(goals: list[int]) -> None:
+    for i, goal in enumerate(goals):
+        _PLANT.command(i, _command(goal))
+    _run_plant(_PLANT, 1.2)
+    for i, (goal, name) in enumerate(zip(goals, desc.ACTUATORS, strict=True)):
+        reading = _PLANT.reading(i)
+        assert abs(reading.position_ticks - goal) <= 12, name
+        assert abs(reading.speed_raw) <= 5, name
+        assert abs(_JOINTS[name].to_rad(reading.position_ticks)
+                   - _PLANT.world.actuator_positions()[i]) < 1e-3
+
+
+def test_plant_follows_the_goal_speed_and_reports_it() -> None:
+    plant = PhysicsPlant(World("cotton_ball"))
+    index = desc.ACTUATORS.index("index_flexion")
+    start = plant.reading(index).position_ticks
+    plant.command(index, _command(4095, speed_raw=50))
+    speeds = []
+    for _ in range(25):
+        _run_plant(plant, 0.02)
+        speeds.append(plant.reading(index).speed_raw)
+    moved = plant.reading(index).position_ticks - start
+    assert moved == pytest.approx(0.5 * 50 * MX_SPEED_UNIT_TICKS_S, rel=0.1)
+    assert np.mean(speeds[5:]) == pytest.approx(50, abs=3)  # it steps once a frame
+
+
+def test_plant_current_follows_torque_up_to_the_effort_cap() -> None:
+    world = World("bottle")
+    world.place_open_hand()
+    plant = PhysicsPlant(world)
+    for i, q in enumerate(TRIPOD_FIRM):
+        plant.command(i, _command(_JOINTS[desc.ACTUATORS[i]].to_ticks(float(q)),
+                                  torque_limit_raw=512))
+    _run_plant(plant, 1.5)
+    thumb = desc.ACTUATORS.index("thumb_flexion")
+    cap = DEFAULT_CURRENT_LIMIT_MA * 512 / 1023
+    assert plant.reading(thumb).current_ma == pytest.approx(cap, abs=2)  # pressing: saturated
+    np.testing.assert_allclose(world.actuator_force_limits(),
+                               world.stall_torques() * cap / STALL_CURRENT_MA)
+    plant.command(thumb, _command(0, torque=False))
+    _run_plant(plant, 0.1)
+    assert world.actuator_force_limits()[thumb] == 0.0
+    assert plant.reading(thumb).current_ma == 0

@@ -4,8 +4,9 @@
 The firmware's goal registers become the world's actuator targets, in radians through the
 calibration's tick map (:class:`rh8d.calibration.Calibration`, linear by default). Like the
 servo's own profile, a target runs toward the goal at the commanded speed, capped at the
-no-load speed of :mod:`rh8d.virtual.plant`; the actuator's torque is capped at its effort
-(current limit x torque limit / 1023) over the stall current. Readings come back from the
+no-load speed of :mod:`rh8d.virtual.plant` (the world ramps it step by step); the
+actuator's torque is capped at its effort (current limit x torque limit / 1023) over the
+stall current. Readings come back from the
 world: position and speed in wire units, current = actuator torque / stall torque x
 ``STALL_CURRENT_MA`` (the motor's current is proportional to its torque), temperature from
 the plant module's thermal model.
@@ -73,7 +74,7 @@ class PhysicsPlant:
         if not np.array_equal(effort, self._effort):
             self.world.set_effort_fractions(effort)
             self._effort = effort
-        self.world.set_actuator_targets(self._setpoint)
+        self.world.set_actuator_targets(self._setpoint, ramp_s=dt)
         self._readings = self._read(dt)
 
     def reading(self, index: int) -> ServoReading:

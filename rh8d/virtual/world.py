@@ -381,6 +381,7 @@ class World:
         self._obj_vadr = int(m.jnt_dofadr[obj])
         self._push = np.zeros(3)
         self._hold: tuple[FloatArray, float] | None = None
+        self._ramp: tuple[FloatArray, FloatArray, int, int] | None = None
         mujoco.mj_forward(m, self.data)
 
     def reset(
@@ -444,18 +445,39 @@ class World:
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` steps of ``TIMESTEP_S``."""
-        if self._hold is None:
+        if self._hold is None and self._ramp is None:
             self._apply_person_force()
             mujoco.mj_step(self.model, self.data, nstep=n)
             return
-        for _ in range(n):
+        for _ in range(n):  # per step from Python only while something changes per step
             self._apply_person_force()
+            self._advance_ramp()
             mujoco.mj_step(self.model, self.data)
 
-    def set_actuator_targets(self, q8: Vec) -> None:
-        """Position targets of the eight actuators in radians (clipped to their ranges)."""
-        q = _as_array(q8, (8,), "q8")
-        self.data.ctrl[:] = np.clip(q, self._ctrl_lo, self._ctrl_hi)
+    def set_actuator_targets(self, q8: Vec, ramp_s: float = 0.0) -> None:
+        """Position targets of the eight actuators in radians (clipped to their ranges).
+
+        With ``ramp_s`` the targets move there linearly over that much of the coming
+        stepping, the way a servo's profile moves its setpoint (at most the next
+        ``ramp_s``; a new call starts a new ramp from wherever the targets are).
+        """
+        q = np.clip(_as_array(q8, (8,), "q8"), self._ctrl_lo, self._ctrl_hi)
+        if not (math.isfinite(ramp_s) and ramp_s >= 0):
+            raise WorldError(f"ramp_s must be a finite time >= 0, got {ramp_s}")
+        steps = round(ramp_s / TIMESTEP_S)
+        if steps <= 1:
+            self._ramp = None
+            self.data.ctrl[:] = q
+        else:
+            self._ramp = (np.array(self.data.ctrl), q, steps, 0)
+
+    def _advance_ramp(self) -> None:
+        if self._ramp is None:
+            return
+        start, end, steps, done = self._ramp
+        done += 1
+        self.data.ctrl[:] = start + (end - start) * (done / steps)
+        self._ramp = None if done >= steps else (start, end, steps, done)
 
     def actuator_targets(self) -> FloatArray:
         return np.array(self.data.ctrl)
