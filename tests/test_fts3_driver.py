@@ -336,3 +336,12 @@ def test_board_noise_is_seeded_and_per_axis() -> None:
     np.testing.assert_array_equal(stack[:, :, 0], 0.5)  # no noise on x
     np.testing.assert_allclose(stack.std(axis=(0, 1)), noise, atol=0.01, rtol=0.2)
     np.testing.assert_allclose(stack.mean(axis=(0, 1)), 0.5, atol=0.02)
+
+
+def test_board_saturates_at_its_range() -> None:
+    with VirtualFTS3Board(paced=False, range_n=30.0) as board:
+        line = board.emit(np.full((5, 3), -80.0))
+    assert line is not None
+    (frame,) = FrameParser().feed(line)
+    assert isinstance(frame, ForceFrame)
+    np.testing.assert_array_equal(frame.forces_n, -30.0)

@@ -10,7 +10,9 @@ default :class:`fts3.SensorSettings` is the pad frame (pressing gives a negative
 the manual clock the source is called only from ``emit`` (and ``calibrate`` tares the
 last frame's forces); with the timer thread it is called from that thread.
 
-What the board reads is ``force + bias - tare + noise`` (noise seeded), rounded to 1 mN.
+What the board reads is ``force + bias - tare + noise`` (noise seeded), saturated at
+``range_n`` (the sensor's range, about 30 N) and rounded to 1 mN; ``present`` (5, 3) marks
+the axes fitted (False: an empty field, e.g. a Z-only or a missing sensor).
 Faults (:class:`TornLines`, :class:`DroppedLines`, :class:`EmptySensor`,
 :class:`GarbageBytes`, :class:`StalledStream`) are injected with :meth:`inject`.
 """
@@ -99,6 +101,7 @@ class VirtualFTS3Board:
         seed: int = 0,
         paced: bool = True,
         present: npt.ArrayLike = True,
+        range_n: float = 30.0,
         version: str = "FTS3 virtual board 1.0",
         terminator: bytes = b"\r\n",
     ) -> None:
@@ -108,6 +111,9 @@ class VirtualFTS3Board:
         self._period_s = period_s
         self._noise = _per_axis(noise_n, "noise_n")
         self._bias = _per_axis(bias_n, "bias_n")
+        if not range_n > 0:
+            raise ValueError(f"range_n must be positive, got {range_n}")
+        self._range_n = range_n
         self._present = np.broadcast_to(np.asarray(present, dtype=bool), (N_SENSORS, 3)).copy()
         self._rng = np.random.default_rng(seed)
         self._paced = paced
@@ -229,7 +235,7 @@ class VirtualFTS3Board:
         reading = forces + self._bias - self._tare
         if self._noise.any():
             reading = reading + self._rng.normal(0.0, 1.0, (N_SENSORS, 3)) * self._noise
-        reading = np.where(self._present, reading, np.nan)
+        reading = np.where(self._present, np.clip(reading, -self._range_n, self._range_n), np.nan)
         for sensor, left in list(self._empty.items()):
             reading[sensor] = np.nan
             if left is not None:
