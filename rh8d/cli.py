@@ -1,11 +1,110 @@
-# The `rh8d` subcommands that belong to the rh8d package (filled in by its issue).
+# The `rh8d` subcommands of the rh8d package: sim (a virtual hand), scan and state (any hand).
 """Subcommands contributed by :mod:`rh8d` to the `rh8d` command."""
 
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from typing import Any
 
+import serial
 
-def register(commands: "argparse._SubParsersAction[Any]") -> None:
+import rh8d.virtual.hand as virtual_hand
+from rh8d.bus import Bus, device_name
+from rh8d.control_table import MAIN_BOARD_MODEL_NUMBER
+from rh8d.errors import BusError
+from rh8d.hand import RH8D
+
+
+def register(commands: argparse._SubParsersAction[Any]) -> None:
     """Add this package's subcommands to the `rh8d` parser."""
+    sim = commands.add_parser(
+        "sim",
+        help="run a virtual RH8D on pseudo-terminals",
+        description="Serve an emulated RH8D (servo bus with main board and eight actuators, "
+        "and an FTS3 sensor board) until Ctrl-C or SIGTERM. Prints 'control: /dev/pts/N' and "
+        "'sensors: /dev/pts/M': pass those to --port of the other commands, or to any "
+        "Dynamixel 2.0 host. Replies are paced at the wire speed of 1 Mbps unless --no-pacing.",
+    )
+    virtual_hand.add_arguments(sim)
+    sim.set_defaults(handler=virtual_hand.run)
+
+    scan = commands.add_parser(
+        "scan",
+        help="list the devices on a bus: ids, model numbers, firmware",
+        description="Ping every id in --ids and print the ones that answer, with model number "
+        f"(main board {MAIN_BOARD_MODEL_NUMBER}), firmware version and what the device is.",
+    )
+    _port_options(scan)
+    scan.add_argument("--ids", type=_id_range, default=range(30, 49), metavar="FIRST-LAST",
+                      help="ids to ping, e.g. 0-252 (default 30-48: both hands)")
+    scan.set_defaults(handler=_scan)
+
+    state = commands.add_parser(
+        "state",
+        help="print every joint's position, speed, current, temperature and faults",
+        description="Read the hand's state with one SYNC_READ and print one line per joint: "
+        "position (rad and degrees), goal, speed (rad/s), current (mA), temperature (C), "
+        "whether it moves, and hardware-error bits.",
+    )
+    _port_options(state)
+    state.add_argument("--side", choices=("right", "left"), default="right",
+                       help="which hand: actuator ids 31-38 (right) or 41-48 (left)")
+    state.set_defaults(handler=_state)
+
+
+def _port_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--port", required=True,
+                        help="serial port or pyserial URL of the hand's bus, e.g. /dev/ttyUSB0 or "
+                        "the 'control:' path that 'rh8d sim' prints")
+    parser.add_argument("--baudrate", type=int, default=1_000_000,
+                        help="bus speed (default 1000000)")
+
+
+def _id_range(text: str) -> range:
+    first, _, last = text.partition("-")
+    try:
+        low, high = int(first), int(last or first)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected FIRST-LAST, e.g. 30-38, got {text!r}") from None
+    if not 0 <= low <= high <= 252:
+        raise argparse.ArgumentTypeError(f"ids must satisfy 0 <= FIRST <= LAST <= 252: {text!r}")
+    return range(low, high + 1)
+
+
+def _scan(args: argparse.Namespace) -> int:
+    try:
+        with Bus(args.port, baudrate=args.baudrate, retries=1) as bus:
+            found = bus.scan(args.ids)
+    except (BusError, serial.SerialException) as exc:
+        print(f"rh8d scan: {exc}", file=sys.stderr)
+        return 1
+    if not found:
+        print(f"no device answered on {args.port} (ids {args.ids.start}-{args.ids.stop - 1})")
+        return 1
+    for reply in found.values():
+        what = device_name(reply.id) or "unknown device"
+        print(f"id {reply.id:3d}  model {reply.model_number:5d}  firmware {reply.firmware:3d}  "
+              f"{what}")
+    return 0
+
+
+def _state(args: argparse.Namespace) -> int:
+    try:
+        hand = RH8D.open(args.port, args.side, baudrate=args.baudrate)
+        try:
+            state = hand.read_state()
+        finally:
+            hand.bus.close()  # only looking: leave the joints as they are
+    except (BusError, serial.SerialException) as exc:
+        print(f"rh8d state: {exc}", file=sys.stderr)
+        return 1
+    for name in hand.joint_names:
+        angle = state.positions_rad[name]
+        print(f"{name:20s} {angle:+7.3f} rad {math.degrees(angle):+7.1f} deg  "
+              f"goal {state.goals_rad[name]:+7.3f}  speed {state.speeds_rad_s[name]:+6.2f} rad/s  "
+              f"current {state.currents_ma[name]:5d} mA  {state.temperatures_c[name]:3d} C  "
+              f"{'moving' if state.moving[name] else 'still '}  "
+              f"errors 0x{state.hardware_errors[name]:02X}")
+    return 0
