@@ -117,7 +117,9 @@ class LoopStopped(RuntimeError):
 @dataclass(frozen=True)
 class LoopStats:
     """Cycle timing. Latency: frame arrival to SYNC_WRITE sent; CPU: this thread's CPU time
-    per cycle; jitter: standard deviation of the intervals between writes (all seconds)."""
+    per cycle from the frame's return to the logged cycle (the hand read every
+    ``state_every`` cycles included); jitter: standard deviation of the intervals between
+    writes (all seconds)."""
 
     cycles: int
     held: int
@@ -328,9 +330,9 @@ class GraspLoop:
             self._state, self._last = state, cmd
             if cmd.hold is None and self._pending == (request, grasp_type):
                 self._pending = (Request.NONE, None)
-        self._account(frame, cmd, written, time.thread_time() - cpu0)
         if self._log is not None:
             self._log.write(frame.host_time_s, obs, cmd, sent, written - frame.host_time_s)
+        self._account(frame, cmd, written, time.thread_time() - cpu0)
         if self._held_run > self._max_held:
             raise LoopStopped(f"grasp loop stopped, hand holds its last posture: "
                               f"{self._held_run} consecutive frames held ({cmd.hold})")
