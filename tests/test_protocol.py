@@ -1,11 +1,12 @@
 # Tests of the sans-IO Protocol 2.0 codec: vectors, round trips, chunking, garbage, corruption.
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
+import dynamixel_sdk
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from rh8d import protocol as p
@@ -21,6 +22,7 @@ from rh8d.protocol import (
     StatusError,
     StatusPacket,
 )
+from rh8d.virtual.pty import PtyEndpoint
 
 PING_1 = bytes.fromhex("FF FF FD 00 01 03 00 01 19 4E")
 READ_1_132_4 = bytes.fromhex("FF FF FD 00 01 07 00 02 84 00 04 00 1D 15")
@@ -469,3 +471,147 @@ def test_param_parsers_refuse_malformed_params(
 ) -> None:
     with pytest.raises(ProtocolError):
         parse(params)
+
+
+# Cross-check against ROBOTIS's own SDK, byte for byte through a real pty.
+
+
+@pytest.fixture(scope="module")
+def robotis() -> Iterator[tuple[Any, Any, PtyEndpoint]]:
+    """ROBOTIS's packet handler and port on the client side of a pty; we hold the device side."""
+    with PtyEndpoint() as device:
+        port = dynamixel_sdk.PortHandler(device.path)
+        assert port.openPort()
+        try:
+            yield dynamixel_sdk.PacketHandler(2.0), port, device
+        finally:
+            port.closePort()
+
+
+def sent_by_robotis(device: PtyEndpoint, port: Any) -> bytes:
+    """The one packet the SDK just wrote, as raw bytes.
+
+    The SDK's read requests keep its port marked busy until it reads the reply; release it.
+    """
+    port.is_using = False
+    decoder = Decoder()
+    data = b""
+    while True:
+        chunk = device.read(4096, timeout=0.5)
+        assert chunk, f"the SDK sent nothing after {data.hex(' ')}"
+        data += chunk
+        if decoder.feed(chunk):
+            assert decoder.pending() == 0
+            return data
+
+
+SDK = settings(max_examples=25, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# ROBOTIS's Python SDK drops its own byte stuffing on send (txPacket ignores what addStuffing
+# returns), so byte-for-byte comparisons of what it sends use data without FF FF FD.
+plain_payload = st.binary(min_size=1, max_size=40)
+
+
+def assume_unstuffed(frame: bytes) -> bytes:
+    assume(b"\xff\xff\xfd" not in frame[7:-2])
+    return frame
+
+
+@SDK
+@given(id=target_id, address=u16, data=plain_payload)
+def test_write_and_reg_write_match_robotis(
+    robotis: tuple[Any, Any, PtyEndpoint], id: int, address: int, data: bytes
+) -> None:
+    handler, port, device = robotis
+    expected = assume_unstuffed(p.encode_write(id, address, data))
+    handler.writeTxOnly(port, id, address, len(data), list(data))
+    assert sent_by_robotis(device, port) == expected
+    handler.regWriteTxOnly(port, id, address, len(data), list(data))
+    assert sent_by_robotis(device, port) == p.encode_reg_write(id, address, data)
+
+
+@SDK
+@given(id_list, u16, st.integers(1, 8), st.data())
+def test_sync_read_and_sync_write_match_robotis(
+    robotis: tuple[Any, Any, PtyEndpoint],
+    ids: list[int],
+    address: int,
+    length: int,
+    data: st.DataObject,
+) -> None:
+    handler, port, device = robotis
+    expected = assume_unstuffed(p.encode_sync_read(ids, address, length))
+    handler.syncReadTx(port, address, length, ids, len(ids), False)
+    assert sent_by_robotis(device, port) == expected
+    block = st.binary(min_size=length, max_size=length)
+    data_by_id = {id: data.draw(block) for id in ids}
+    expected = assume_unstuffed(p.encode_sync_write(address, length, data_by_id))
+    param = [byte for id, block_data in data_by_id.items() for byte in (id, *block_data)]
+    handler.syncWriteTxOnly(port, address, length, param, len(param))
+    assert sent_by_robotis(device, port) == expected
+
+
+@SDK
+@given(
+    st.lists(
+        st.tuples(device_id, u16, nonempty_payload),
+        min_size=1,
+        max_size=6,
+        unique_by=lambda i: i[0],
+    )
+)
+def test_bulk_read_and_bulk_write_match_robotis(
+    robotis: tuple[Any, Any, PtyEndpoint], items: list[tuple[int, int, bytes]]
+) -> None:
+    handler, port, device = robotis
+    reads = [(id, address, len(data)) for id, address, data in items]
+    expected_read = assume_unstuffed(p.encode_bulk_read(reads))
+    expected_write = assume_unstuffed(p.encode_bulk_write(items))
+    param = list(expected_read[8:-2])
+    handler.bulkReadTx(port, param, len(param), False)
+    assert sent_by_robotis(device, port) == expected_read
+    param = [
+        byte
+        for id, address, data in items
+        for byte in (id, *address.to_bytes(2, "little"), *len(data).to_bytes(2, "little"), *data)
+    ]
+    handler.bulkWriteTxOnly(port, param, len(param))
+    assert sent_by_robotis(device, port) == expected_write
+
+
+def test_broadcast_instructions_match_robotis(robotis: tuple[Any, Any, PtyEndpoint]) -> None:
+    handler, port, device = robotis
+    handler.readTx(port, 37, 30, 40)
+    assert sent_by_robotis(device, port) == p.encode_read(37, 30, 40)
+    handler.action(port, BROADCAST_ID)
+    assert sent_by_robotis(device, port) == p.encode_action(BROADCAST_ID)
+    handler.reboot(port, BROADCAST_ID)
+    assert sent_by_robotis(device, port) == p.encode_reboot(BROADCAST_ID)
+    handler.clearMultiTurn(port, BROADCAST_ID)
+    assert sent_by_robotis(device, port) == p.encode_clear(BROADCAST_ID)
+    for mode in (0x01, 0x02, 0xFF):
+        handler.factoryReset(port, BROADCAST_ID, mode)
+        assert sent_by_robotis(device, port) == p.encode_factory_reset(BROADCAST_ID, mode)
+
+
+def test_robotis_unstuffed_send_is_rejected_not_misread(
+    robotis: tuple[Any, Any, PtyEndpoint],
+) -> None:
+    handler, port, device = robotis
+    handler.writeTxOnly(port, 1, 0x0100, 3, [0xFF, 0xFF, 0xFD])
+    raw = sent_by_robotis(device, port)
+    assert raw != p.encode_write(1, 0x0100, b"\xff\xff\xfd")
+    assert Decoder().feed(raw) == [Rejected(RejectReason.BAD_STUFFING, raw)]
+
+
+@SDK
+@given(id=device_id, error=st.integers(0, 255), params=nonempty_payload)
+def test_robotis_reads_our_status_packets(
+    robotis: tuple[Any, Any, PtyEndpoint], id: int, error: int, params: bytes
+) -> None:
+    handler, port, device = robotis
+    handler.readTx(port, id, 30, len(params))
+    assert sent_by_robotis(device, port) == p.encode_read(id, 30, len(params))
+    device.write(p.encode_status(id, error, params))
+    data, result, received_error = handler.readRx(port, id, len(params))
+    assert result == dynamixel_sdk.COMM_SUCCESS
+    assert (bytes(data), received_error) == (params, error)
