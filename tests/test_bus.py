@@ -1,0 +1,231 @@
+# Tests of rh8d.bus.Bus against the virtual RH8D through a real pty, and of the FTDI latency check.
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import serial
+
+from rh8d.bus import Bus, device_name
+from rh8d.control_table import (
+    ACTUATOR,
+    ACTUATOR_MODEL_NUMBER,
+    ACTUATOR_STATE_BLOCK,
+    MAIN_BOARD,
+    MAIN_BOARD_MODEL_NUMBER,
+)
+from rh8d.errors import CrcError, HardwareFault
+from rh8d.latency import LatencyTimerWarning, check_latency, fix_command, usb_serial_name
+from rh8d.protocol import BROADCAST_ID
+from rh8d.virtual import VirtualHand
+from rh8d.virtual.firmware import ACTUATOR_DEFAULTS
+
+IDS = list(range(31, 39))
+A = ACTUATOR
+
+
+def barrier(bus: Bus) -> None:
+    """The emulator answers in order: once a later ping is answered, earlier writes are applied."""
+    bus.ping(30)
+
+
+def emulated(hand: VirtualHand, id: int, name: str) -> int:
+    register = A[name] if id != 30 else MAIN_BOARD[name]
+    return hand.servo(id).registers.read(register.address, register.size, signed=register.signed)
+
+
+@pytest.fixture
+def bus(virtual_hand: VirtualHand) -> Iterator[Bus]:
+    with Bus(virtual_hand.control_port) as bus:
+        yield bus
+
+
+def test_ping_reports_model_and_firmware(bus: Bus) -> None:
+    assert bus.ping(30).model_number == MAIN_BOARD_MODEL_NUMBER
+    reply = bus.ping(36)
+    assert (reply.id, reply.model_number, reply.firmware) == (36, ACTUATOR_MODEL_NUMBER, 1)
+
+
+def test_scan_finds_exactly_the_hands_devices(bus: Bus) -> None:
+    found = bus.scan(range(28, 41))
+    assert sorted(found) == list(range(30, 39))
+    assert {found[id].model_number for id in IDS} == {ACTUATOR_MODEL_NUMBER}
+
+
+def test_write_then_read_round_trips_through_the_servo(bus: Bus, virtual_hand: VirtualHand) -> None:
+    bus.write(36, A["torque_limit"], 777)
+    assert emulated(virtual_hand, 36, "torque_limit") == 777
+    assert bus.read(36, A["torque_limit"]) == 777
+    bus.write_many(36, {A["goal_speed"]: 321, A["torque_limit"]: 654})
+    assert bus.read_many(36, [A["goal_speed"], A["torque_limit"]]) == {
+        "goal_speed": 321, "torque_limit": 654}
+
+
+def test_signed_register_reads_negative(bus: Bus, virtual_hand: VirtualHand) -> None:
+    virtual_hand.servo(33).registers.write(68, 2, -250)
+    virtual_hand.servo(33).registers.write(38, 2, -7)
+    values = bus.read_many(33, [A["present_current"], A["present_speed"]])
+    assert values["present_current"] in (-250, emulated(virtual_hand, 33, "present_current"))
+    assert values["present_speed"] == emulated(virtual_hand, 33, "present_speed")
+
+
+def test_sync_read_returns_every_register_of_every_actuator(
+    bus: Bus, virtual_hand: VirtualHand
+) -> None:
+    for id in IDS:
+        bus.write(id, A["torque_limit"], 500 + id)
+    state = bus.sync_read(IDS, ACTUATOR_STATE_BLOCK.registers)
+    assert list(state) == IDS
+    for id in IDS:
+        assert state[id]["torque_limit"] == 500 + id
+        for name in ("goal_position", "goal_speed", "hardware_error", "overload_threshold"):
+            assert state[id][name] == emulated(virtual_hand, id, name)
+
+
+def test_sync_write_sets_goal_and_speed_of_all_actuators(
+    bus: Bus, virtual_hand: VirtualHand
+) -> None:
+    sent_before = bus.stats.sent
+    bus.sync_write({id: {A["goal_position"]: 1000 + id, A["goal_speed"]: id} for id in IDS})
+    assert bus.stats.sent == sent_before + 1
+    barrier(bus)
+    for id in IDS:
+        assert emulated(virtual_hand, id, "goal_position") == 1000 + id
+        assert emulated(virtual_hand, id, "goal_speed") == id
+
+
+def test_sync_write_refuses_different_registers_per_id(bus: Bus) -> None:
+    with pytest.raises(ValueError, match="bulk_write"):
+        bus.sync_write({31: {A["goal_speed"]: 1}, 32: {A["torque_limit"]: 1}})
+
+
+def test_bulk_read_and_write_different_blocks(bus: Bus, virtual_hand: VirtualHand) -> None:
+    bus.bulk_write({31: {A["torque_limit"]: 111},
+                    32: {A["goal_speed"]: 222, A["torque_limit"]: 333}})
+    barrier(bus)
+    assert emulated(virtual_hand, 31, "torque_limit") == 111
+    assert emulated(virtual_hand, 32, "goal_speed") == 222
+    values = bus.bulk_read({31: [A["torque_limit"]], 32: [A["goal_speed"], A["torque_limit"]],
+                            30: [MAIN_BOARD["model_number"]]})
+    assert values == {31: {"torque_limit": 111}, 32: {"goal_speed": 222, "torque_limit": 333},
+                      30: {"model_number": MAIN_BOARD_MODEL_NUMBER}}
+
+
+def test_broadcast_write_reaches_every_actuator_without_waiting(
+    bus: Bus, virtual_hand: VirtualHand
+) -> None:
+    start = time.monotonic()
+    bus.write(BROADCAST_ID, A["torque_limit"], 900)
+    assert time.monotonic() - start < bus.latency_s  # no reply was waited for
+    barrier(bus)
+    assert all(emulated(virtual_hand, id, "torque_limit") == 900 for id in IDS)
+    assert bus.stats.timeouts == 0
+
+
+def test_reboot_restores_ram_and_keeps_eeprom(bus: Bus, virtual_hand: VirtualHand) -> None:
+    bus.write(34, A["shutdown"], 4)
+    bus.write(34, A["torque_limit"], 10)
+    bus.reboot(34)
+    assert bus.read(34, A["torque_limit"]) == ACTUATOR_DEFAULTS["torque_limit"]
+    assert bus.read(34, A["shutdown"]) == 4
+
+
+def test_factory_reset_restores_eeprom(bus: Bus) -> None:
+    bus.write(35, A["shutdown"], 4)
+    bus.factory_reset(35, 0x02)
+    assert bus.read(35, A["shutdown"]) == ACTUATOR_DEFAULTS["shutdown"]
+
+
+def test_clear_errors_option_zeroes_the_hardware_error(
+    bus: Bus, virtual_hand: VirtualHand
+) -> None:
+    virtual_hand.raise_alert(37, HardwareFault.OVERHEATING)
+    assert bus.read(37, A["hardware_error"], alerts=False) == HardwareFault.OVERHEATING
+    bus.clear(37, 0x02)
+    assert bus.read(37, A["hardware_error"]) == 0
+
+
+def test_statistics_count_requests_and_replies_per_id(bus: Bus) -> None:
+    for _ in range(5):
+        bus.read(32, A["goal_speed"])
+    bus.sync_read(IDS, [A["moving"]])
+    stats = bus.stats
+    assert (stats.sent, stats.received, stats.retries, stats.failed) == (6, 13, 0, 0)
+    assert stats.per_id[32].received == 6 and stats.per_id[38].received == 1
+    bus.reset_stats()
+    assert bus.stats.sent == 0
+
+
+def test_open_serial_object_is_used_and_left_open(virtual_hand: VirtualHand) -> None:
+    port = serial.Serial(virtual_hand.control_port, 1_000_000)
+    with Bus(port) as bus:
+        assert bus.ping(31).id == 31
+        assert bus.port_name == virtual_hand.control_port
+    assert port.is_open
+    port.close()
+
+
+def test_loopback_url_echo_is_not_taken_for_a_reply() -> None:
+    """On ``loop://`` the request comes back; it names the right id but is no status packet."""
+    with Bus("loop://", retries=1, latency_s=0.005) as bus:
+        with pytest.raises(CrcError):
+            bus.read(31, A["goal_speed"])
+        assert bus.stats.retries == 1 and bus.stats.failed == 1
+
+
+def test_settings_are_checked() -> None:
+    with pytest.raises(NotImplementedError, match=r"only 2\.0"):
+        Bus("loop://", protocol_version=1.0)
+    with pytest.raises(ValueError):
+        Bus("loop://", retries=-1)
+
+
+def test_device_names() -> None:
+    assert (device_name(30), device_name(36), device_name(48), device_name(7)) == (
+        "main board", "index_flexion", "ring_little_flexion", None)
+
+
+# The FTDI latency-timer check, against a sysfs tree in a temporary directory.
+
+
+def _sysfs(tmp_path: Path, timer: int) -> Path:
+    device = tmp_path / "ttyUSB3"
+    device.mkdir()
+    (device / "latency_timer").write_text(f"{timer}\n")
+    return tmp_path
+
+
+def test_latency_timer_above_1ms_warns_with_the_fix(tmp_path: Path) -> None:
+    sysfs = _sysfs(tmp_path, 16)
+    with pytest.warns(LatencyTimerWarning) as caught:
+        assert check_latency("/dev/ttyUSB3", None, sysfs) == 16
+    message = str(caught[0].message)
+    assert "16 ms" in message and fix_command("ttyUSB3", sysfs) in message
+    assert fix_command("ttyUSB3", sysfs) == f"echo 1 | sudo tee {sysfs}/ttyUSB3/latency_timer"
+
+
+def test_latency_timer_of_1ms_is_quiet(tmp_path: Path) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert check_latency("/dev/ttyUSB3", None, _sysfs(tmp_path, 1)) == 1
+
+
+def test_low_latency_mode_failure_still_warns(tmp_path: Path, virtual_hand: VirtualHand) -> None:
+    """A pty has no low-latency ioctl: the attempt fails quietly and the warning stays."""
+    port = serial.Serial(virtual_hand.control_port)
+    try:
+        with pytest.warns(LatencyTimerWarning):
+            check_latency("/dev/ttyUSB3", port, _sysfs(tmp_path, 8))
+    finally:
+        port.close()
+
+
+def test_only_usb_serial_ports_are_checked(tmp_path: Path) -> None:
+    link = tmp_path / "usb-FTDI_hand-if00"
+    link.symlink_to("/dev/ttyUSB3")
+    assert usb_serial_name(str(link)) == "ttyUSB3"
+    assert usb_serial_name("/dev/pts/4") is None
+    assert check_latency("/dev/pts/4") is None
