@@ -66,11 +66,15 @@ class GraspSet:
         return int(self.postures.shape[0])
 
     def sha256(self) -> str:
-        """A hash of the content (not of the zip container), recorded in trained models."""
+        """A hash of the content, recorded in trained models.
+
+        Floats are rounded to 1e-9 (nanoradians, nanometres) first, so regenerating the
+        same data on another machine, whose last-bit rounding differs, gives the same hash.
+        """
         h = hashlib.sha256()
         for part in (SCHEMA, str(VERSION), self.side, ",".join(self.grasp_types)):
             h.update(part.encode() + b"\0")
-        for arr in (self.postures, self.grasp_type, self.size_m):
+        for arr in (np.round(self.postures, 9), self.grasp_type, np.round(self.size_m, 9)):
             h.update(np.ascontiguousarray(arr).tobytes())
         return h.hexdigest()
 

@@ -8,6 +8,8 @@ description. Positions are metres, fingers ordered thumb, index, middle, ring, l
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import cache
 from typing import Literal
 
 import numpy as np
@@ -40,15 +42,6 @@ def _rpy_matrix(rpy: tuple[float, float, float]) -> FloatArray:
     return np.asarray(rz @ ry @ rx, dtype=np.float64)
 
 
-def _axis_rotation(axis: tuple[float, float, float], angle: FloatArray) -> FloatArray:
-    """Rotations (..., 3, 3) by ``angle`` (...) about a fixed unit ``axis`` (Rodrigues)."""
-    k = np.asarray(axis, dtype=np.float64)
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    s = np.sin(angle)[..., None, None]
-    c = np.cos(angle)[..., None, None]
-    return np.asarray(np.eye(3) + s * kx + (1 - c) * (kx @ kx), dtype=np.float64)
-
-
 def joint_angles(q: FloatArray) -> dict[str, FloatArray]:
     """Every joint's angle from the eight actuator positions, through the coupling."""
     index = {name: i for i, name in enumerate(ACTUATORS)}
@@ -61,29 +54,64 @@ def joint_angles(q: FloatArray) -> dict[str, FloatArray]:
     return angles
 
 
-def _chain_to_pad(tree: tuple[JointSpec, ...], finger: str) -> list[JointSpec]:
-    """The joints from the palm to one finger's pad, palm first."""
+@dataclass(frozen=True)
+class _Chains:
+    """Serial chains stacked for vectorised FK: F chains of L joints each (shorter chains
+    start with identity joints). Per joint: origin, fixed rotation, and the axis's cross-
+    product matrix K and K @ K (zero for a fixed joint), for Rodrigues' formula."""
+
+    names: tuple[tuple[str | None, ...], ...]  # (F, L); None = no angle
+    xyz: FloatArray  # (F, L, 3)
+    fixed: FloatArray  # (F, L, 3, 3)
+    k1: FloatArray  # (F, L, 3, 3)
+    k2: FloatArray  # (F, L, 3, 3)
+
+
+def _stack(chains: list[list[JointSpec]]) -> _Chains:
+    length = max(len(c) for c in chains)
+    names, xyz, fixed, k1 = [], [], [], []
+    for chain in chains:
+        pad = length - len(chain)
+        names.append((None,) * pad + tuple(j.name if j.axis else None for j in chain))
+        xyz.append([(0.0, 0.0, 0.0)] * pad + [j.xyz for j in chain])
+        fixed.append([np.eye(3)] * pad + [_rpy_matrix(j.rpy) for j in chain])
+        axes = [(0.0, 0.0, 0.0)] * pad + [j.axis or (0.0, 0.0, 0.0) for j in chain]
+        k1.append([[[0, -z, y], [z, 0, -x], [-y, x, 0]] for x, y, z in axes])
+    k = np.asarray(k1, dtype=np.float64)
+    return _Chains(tuple(names), np.asarray(xyz, dtype=np.float64),
+                   np.asarray(fixed, dtype=np.float64), k, k @ k)
+
+
+@cache
+def _chains(side: Side) -> tuple[_Chains, _Chains]:
+    """The five palm-to-pad chains (thumb first) and the base-to-palm wrist chain."""
+    tree = joint_tree(side)
     by_child = {j.child: j for j in tree}
-    chain = []
-    link = f"{finger}_pad"
-    while link != "palm":
-        joint = by_child[link]
-        chain.append(joint)
-        link = joint.parent
-    return chain[::-1]
+    fingers = []
+    for finger in FINGERS:
+        chain, link = [], f"{finger}_pad"
+        while link != "palm":
+            chain.append(by_child[link])
+            link = by_child[link].parent
+        fingers.append(chain[::-1])
+    return _stack(fingers), _stack([[j for j in tree if j.name in _WRIST]])
 
 
 def _compose(
-    tree_chain: list[JointSpec], angles: dict[str, FloatArray], shape: tuple[int, ...]
+    chains: _Chains, angles: dict[str, FloatArray], shape: tuple[int, ...]
 ) -> tuple[FloatArray, FloatArray]:
-    """Position (..., 3) and rotation (..., 3, 3) at the end of a chain of joints."""
-    rot = np.broadcast_to(np.eye(3), (*shape, 3, 3)).copy()
-    pos = np.zeros((*shape, 3))
-    for joint in tree_chain:
-        pos = pos + np.einsum("...ij,j->...i", rot, np.asarray(joint.xyz, dtype=np.float64))
-        rot = rot @ _rpy_matrix(joint.rpy)
-        if joint.axis is not None:
-            rot = rot @ _axis_rotation(joint.axis, angles[joint.name])
+    """Positions (..., F, 3) and rotations (..., F, 3, 3) at the ends of the chains."""
+    zero = np.zeros(shape)
+    theta = np.stack([np.stack([zero if n is None else angles[n] for n in row], axis=-1)
+                      for row in chains.names], axis=-2)  # (..., F, L)
+    s, c = np.sin(theta)[..., None, None], np.cos(theta)[..., None, None]
+    joint = chains.fixed @ (np.eye(3) + s * chains.k1 + (1 - c) * chains.k2)  # (..., F, L, 3, 3)
+    f = len(chains.names)
+    rot = np.broadcast_to(np.eye(3), (*shape, f, 3, 3))
+    pos = np.zeros((*shape, f, 3))
+    for level in range(chains.xyz.shape[1]):
+        pos = pos + (rot @ chains.xyz[:, level, :, None])[..., 0]
+        rot = rot @ joint[..., level, :, :]
     return pos, rot
 
 
@@ -93,6 +121,8 @@ def _as_postures(q: object) -> FloatArray:
         raise ValueError(
             f"q must have shape (..., {len(ACTUATORS)}) in ACTUATORS order, got {arr.shape}"
         )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("q must be finite (radians)")
     return arr
 
 
@@ -110,16 +140,13 @@ def fingertip_frames(
         raise ValueError(f"frame must be 'palm' or 'base', got {frame!r}")
     arr = _as_postures(q)
     shape = arr.shape[:-1]
-    tree = joint_tree(side)
+    fingers, wrist = _chains(side)
     angles = joint_angles(arr)
-    pads = [_compose(_chain_to_pad(tree, f), angles, shape) for f in FINGERS]
-    pos = np.stack([p for p, _ in pads], axis=-2)
-    rot = np.stack([r for _, r in pads], axis=-3)
+    pos, rot = _compose(fingers, angles, shape)
     if frame == "base":
-        wrist = [j for j in tree if j.name in _WRIST]
-        w_pos, w_rot = _compose(wrist, angles, shape)
-        pos = w_pos[..., None, :] + np.einsum("...ij,...fj->...fi", w_rot, pos)
-        rot = w_rot[..., None, :, :] @ rot
+        w_pos, w_rot = _compose(wrist, angles, shape)  # (..., 1, 3), (..., 1, 3, 3)
+        pos = w_pos + (w_rot @ pos[..., None])[..., 0]
+        rot = w_rot @ rot
     return pos, rot
 
 

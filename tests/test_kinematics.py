@@ -129,6 +129,8 @@ def test_left_hand_in_the_base_frame_mirrors_across_the_palm_plane() -> None:
 def test_bad_arguments_raise_clear_errors() -> None:
     with pytest.raises(ValueError, match=r"shape \(\.\.\., 8\)"):
         fingertip_frames(np.zeros(7))
+    with pytest.raises(ValueError, match="finite"):
+        grasp_size(np.full(8, np.nan))
     with pytest.raises(ValueError, match="side"):
         fingertip_frames(np.zeros(8), side="up")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="frame"):
