@@ -31,8 +31,55 @@ ALERT_BIT = 0x80
 DEFAULT_MAX_PACKET_SIZE = 1024
 
 _PREFIX_SIZE = 7  # header, id, two length bytes
+_VALID_IDS = frozenset(range(MAX_ID + 1)) | {BROADCAST_ID}
 _STUFF_FROM = b"\xff\xff\xfd"
 _STUFF_TO = b"\xff\xff\xfd\xfd"
+
+
+__all__ = [
+    "ALERT_BIT",
+    "BROADCAST_ID",
+    "CLEAR_KEY",
+    "DEFAULT_MAX_PACKET_SIZE",
+    "HEADER",
+    "MAX_ID",
+    "PROTOCOL_VERSION",
+    "Decoder",
+    "Event",
+    "Instruction",
+    "InstructionPacket",
+    "Packet",
+    "ProtocolError",
+    "RejectReason",
+    "Rejected",
+    "StatusError",
+    "StatusPacket",
+    "crc16",
+    "encode_action",
+    "encode_bulk_read",
+    "encode_bulk_write",
+    "encode_clear",
+    "encode_factory_reset",
+    "encode_instruction",
+    "encode_ping",
+    "encode_read",
+    "encode_reboot",
+    "encode_reg_write",
+    "encode_status",
+    "encode_sync_read",
+    "encode_sync_write",
+    "encode_write",
+    "parse_bulk_read_params",
+    "parse_bulk_write_params",
+    "parse_clear_params",
+    "parse_factory_reset_params",
+    "parse_read_params",
+    "parse_sync_read_params",
+    "parse_sync_write_params",
+    "parse_write_params",
+    "stuff",
+    "unstuff",
+]
 
 
 class ProtocolError(ValueError):
@@ -235,9 +282,12 @@ def encode_reboot(id: int) -> bytes:
     return encode_instruction(id, Instruction.REBOOT)
 
 
+_FACTORY_RESET_MODES = (0x01, 0x02, 0xFF)
+
+
 def encode_factory_reset(id: int, mode: int = 0xFF) -> bytes:
     """``mode`` 0xFF resets everything, 0x01 all but the id, 0x02 all but id and baud rate."""
-    if mode not in (0x01, 0x02, 0xFF):
+    if mode not in _FACTORY_RESET_MODES:
         raise ProtocolError(f"factory reset mode {mode:#x} is not 0x01, 0x02 or 0xFF")
     return encode_instruction(id, Instruction.FACTORY_RESET, bytes((mode,)))
 
@@ -345,6 +395,22 @@ def parse_write_params(params: bytes) -> tuple[int, bytes]:
     return int.from_bytes(params[:2], "little"), bytes(params[2:])
 
 
+def parse_factory_reset_params(params: bytes) -> int:
+    """FACTORY_RESET parameters -> the reset mode (0x01, 0x02 or 0xFF)."""
+    _need(params, 1, "FACTORY_RESET")
+    if params[0] not in _FACTORY_RESET_MODES:
+        raise ProtocolError(f"factory reset mode {params[0]:#x} is not 0x01, 0x02 or 0xFF")
+    return params[0]
+
+
+def parse_clear_params(params: bytes) -> int:
+    """CLEAR parameters -> the option byte; the fixed key must follow it."""
+    _need(params, 1 + len(CLEAR_KEY), "CLEAR")
+    if params[1:] != CLEAR_KEY:
+        raise ProtocolError(f"CLEAR key {params[1:].hex(' ')} is not {CLEAR_KEY.hex(' ')}")
+    return params[0]
+
+
 def parse_sync_read_params(params: bytes) -> tuple[int, int, list[int]]:
     """SYNC_READ parameters -> ``(address, length, ids)`` in reply order."""
     _need(params, 5, "SYNC_READ", exact=False)
@@ -439,6 +505,7 @@ class Decoder:
         return len(self._buf)
 
     def feed(self, data: bytes) -> list[Event]:
+        """Everything ``data`` completes, in stream order; an incomplete packet waits."""
         buf = self._buf
         buf += data
         events: list[Event] = []
@@ -454,7 +521,7 @@ class Decoder:
                 break
             length = buf[pos + 5] | buf[pos + 6] << 8
             reason: RejectReason | None = None
-            if buf[pos + 4] > BROADCAST_ID or buf[pos + 4] == MAX_ID + 1:
+            if buf[pos + 4] not in _VALID_IDS:
                 reason, end = RejectReason.GARBAGE, pos + _PREFIX_SIZE
             elif length < 3 or length + _PREFIX_SIZE > self.max_packet_size:
                 reason, end = RejectReason.BAD_LENGTH, pos + _PREFIX_SIZE

@@ -159,16 +159,16 @@ def test_round_trip_write(
 
 @given(target_id, st.sampled_from([0x01, 0x02, 0xFF]))
 def test_round_trip_factory_reset(id: int, mode: int) -> None:
-    assert only_packet(p.encode_factory_reset(id, mode)) == InstructionPacket(
-        id, Instruction.FACTORY_RESET, bytes((mode,))
-    )
+    packet = only_packet(p.encode_factory_reset(id, mode))
+    assert packet == InstructionPacket(id, Instruction.FACTORY_RESET, bytes((mode,)))
+    assert p.parse_factory_reset_params(packet.params) == mode
 
 
 @given(target_id, st.integers(0, 255))
 def test_round_trip_clear(id: int, option: int) -> None:
-    assert only_packet(p.encode_clear(id, option)) == InstructionPacket(
-        id, Instruction.CLEAR, bytes((option,)) + p.CLEAR_KEY
-    )
+    packet = only_packet(p.encode_clear(id, option))
+    assert packet == InstructionPacket(id, Instruction.CLEAR, bytes((option,)) + p.CLEAR_KEY)
+    assert p.parse_clear_params(packet.params) == option
 
 
 @given(id_list, u16, length16)
@@ -436,6 +436,8 @@ PARSERS_AND_ENCODERS: list[tuple[Callable[[bytes], Any], Callable[[Any], bytes]]
     (p.parse_sync_write_params, lambda r: p.encode_sync_write(*r)),
     (p.parse_bulk_read_params, p.encode_bulk_read),
     (p.parse_bulk_write_params, p.encode_bulk_write),
+    (p.parse_factory_reset_params, lambda mode: p.encode_factory_reset(1, mode)),
+    (p.parse_clear_params, lambda option: p.encode_clear(1, option)),
 ]
 
 
@@ -464,6 +466,9 @@ def test_param_parsers_accept_exactly_what_encoders_produce(
         (p.parse_bulk_read_params, b"\x1f\x1e\x00\x02"),
         (p.parse_bulk_write_params, b"\x1f\x1e\x00\x02\x00\x01"),
         (p.parse_bulk_write_params, b""),
+        (p.parse_factory_reset_params, b"\x03"),
+        (p.parse_clear_params, b"\x01\x44\x58\x4c"),
+        (p.parse_clear_params, b"\x01\x44\x58\x4c\x23"),
     ],
 )
 def test_param_parsers_refuse_malformed_params(
