@@ -55,12 +55,6 @@ def _lift(world: World, flange: Pose, height: float) -> None:
     world.step(_steps(1.0))
 
 
-def _in_hand(world: World) -> np.ndarray:
-    """The object's position in the hand-base frame."""
-    base = world.flange_pose()
-    return base.rotation.T @ (world.object_pose().pos - base.pos)
-
-
 def _force_on_object(world: World) -> np.ndarray:
     """Sum of the pads' contact forces on the object, world frame (pads feel the opposite)."""
     _, rot = world.pad_frames()
@@ -88,9 +82,9 @@ def test_firm_tripod_grasp_holds_the_bottle_without_creep() -> None:
     z0 = world.object_pose().pos[2]
     _lift(world, flange, 0.10)
     assert world.object_pose().pos[2] - z0 > 0.09
-    before = _in_hand(world)
+    before = world.object_in_hand()
     world.step(_steps(30.0))
-    assert np.linalg.norm(_in_hand(world) - before) < 1e-3
+    assert np.linalg.norm(world.object_in_hand() - before) < 1e-3
     # Only the pads touch the lifted object, so their forces carry exactly its weight.
     weight = world.object_mass() * world.model.opt.gravity
     np.testing.assert_allclose(_force_on_object(world), -weight, atol=0.05)
@@ -464,3 +458,15 @@ def test_plant_current_follows_torque_up_to_the_effort_cap() -> None:
     _run_plant(plant, 0.1)
     assert world.actuator_force_limits()[thumb] == 0.0
     assert plant.reading(thumb).current_ma == 0
+
+
+def test_simulation_reset_puts_the_servos_at_the_new_posture() -> None:
+    with Simulation("cotton_ball", speed=math.inf) as sim:
+        sim.run(0.04)
+        sim.reset("foam_brick", q8=TRIPOD_CONTACT)
+        assert sim.world.spec.name == "foam_brick"
+        for i, name in enumerate(desc.ACTUATORS):
+            assert sim.plant.reading(i).position_ticks == _JOINTS[name].to_ticks(
+                float(TRIPOD_CONTACT[i]))
+        sim.run(0.1)
+        np.testing.assert_allclose(sim.world.actuator_positions(), TRIPOD_CONTACT, atol=0.01)

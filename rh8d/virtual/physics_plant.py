@@ -48,9 +48,13 @@ class PhysicsPlant:
         self._rad_per_tick = np.array([j.rad_per_tick for j in joints])
         self._joints = joints
         self._speed_unit_ticks_s = cal.speed_unit_ticks_s
-        self._setpoint = world.actuator_positions()
         self._commands: list[ServoCommand | None] = [None] * len(ACTUATORS)
         self._thermal = [ThermalModel() for _ in ACTUATORS]
+        self.sync()
+
+    def sync(self) -> None:
+        """Take the world's posture as the servos' setpoints (after a world reset)."""
+        self._setpoint = self.world.actuator_positions()
         self._effort = np.full(len(ACTUATORS), np.nan)
         self._readings = self._read(0.0)
 

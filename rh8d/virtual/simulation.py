@@ -37,6 +37,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import TracebackType
+from typing import Any
 
 from rh8d.calibration import Calibration
 from rh8d.virtual.fts3_board import VirtualFTS3Board
@@ -139,9 +140,20 @@ class Simulation:
         with self.lock:
             return self.world.time
 
+    def reset(self, obj: str | ObjectSpec | None = None, **kwargs: Any) -> None:
+        """:meth:`World.reset` between frames; the servos keep their goal registers."""
+        with self.lock:
+            self.world.reset(obj, **kwargs)
+            self.plant.sync()
+
     def object_pose(self) -> Pose:
         with self.lock:
             return self.world.object_pose()
+
+    def object_in_hand(self) -> FloatArray:
+        """The object's position in the hand-base frame (slip shows as its change), m."""
+        with self.lock:
+            return self.world.object_in_hand()
 
     def flange_pose(self) -> Pose:
         with self.lock:

@@ -631,6 +631,12 @@ class World:
         return Pose(np.array(self.data.xpos[self._object_body]),
                     np.array(self.data.xquat[self._object_body]))
 
+    def object_in_hand(self) -> FloatArray:
+        """The object's position in the hand-base frame, m: it moves only when it slips."""
+        base = self.flange_pose()
+        in_base: FloatArray = base.rotation.T @ (self.object_pose().pos - base.pos)
+        return in_base
+
     def object_velocity(self) -> FloatArray:
         """The object's linear velocity in the world, m/s."""
         return np.array(self.data.qvel[self._obj_vadr:self._obj_vadr + 3])
