@@ -40,6 +40,7 @@ otherwise switches torque on) until the host writes 0 to register 47 or reboots 
 
 from __future__ import annotations
 
+import struct
 import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -79,6 +80,7 @@ CLEAR_ERRORS = 0x02
 _OVERLOAD_RISE_PER_S = 100.0
 _OVERLOAD_FALL_PER_S = 25.0
 _SATURATED = 0.95
+_INT16 = 1 << 15
 
 
 #: Registers the emulated firmware has beyond :mod:`rh8d.control_table` (MX-style addresses).
@@ -138,8 +140,10 @@ class Reply:
 class Registers:
     """A device's control-table memory: raw bytes, its fields, and the lock that guards both.
 
-    :meth:`read` and :meth:`write` bypass access rights and limits: they are how a simulator
-    sets a sensor value or a test inspects the emulated state, not what the host can do.
+    :meth:`read` and :meth:`write` take the lock and bypass access rights and limits: they are
+    how a simulator sets a sensor value or a test inspects the emulated state, not what the host
+    can do. :meth:`get` and :meth:`set` are the firmware's own fast access by register name,
+    for callers that already hold the lock.
     """
 
     def __init__(self, registers: Sequence[Register], defaults: Mapping[str, int]) -> None:
@@ -149,28 +153,36 @@ class Registers:
         self.owner: list[Register | None] = [None] * self.size
         for r in registers:
             self.owner[r.address : r.end] = [r] * r.size
+        self._slots = {r.name: (r.address, _codec(r)) for r in registers}
         self.lock = threading.RLock()
+        self.defaults = defaults
         for name, value in defaults.items():
             self.set(name, value)
-        self.defaults = defaults
 
     def read(self, address: int, size: int, *, signed: bool = False) -> int:
         with self.lock:
             return int.from_bytes(self.memory[address : address + size], "little", signed=signed)
 
     def write(self, address: int, size: int, value: int) -> None:
+        """Store ``value`` (negative ones in two's complement) in ``size`` bytes at ``address``."""
         with self.lock:
             self.memory[address : address + size] = (value % (1 << 8 * size)).to_bytes(
                 size, "little"
             )
 
-    def get(self, name: str | Register) -> int:
-        f = self.fields[name] if isinstance(name, str) else name
-        return self.read(f.address, f.size, signed=f.signed)
+    def get(self, name: str) -> int:
+        address, codec = self._slots[name]
+        value: int = codec.unpack_from(self.memory, address)[0]
+        return value
 
-    def set(self, name: str | Register, value: int) -> None:
-        f = self.fields[name] if isinstance(name, str) else name
-        self.write(f.address, f.size, value)
+    def set(self, name: str, value: int) -> None:
+        address, codec = self._slots[name]
+        codec.pack_into(self.memory, address, value)
+
+
+def _codec(register: Register) -> struct.Struct:
+    code = {1: "b", 2: "h", 4: "i"}[register.size]
+    return struct.Struct("<" + (code if register.signed else code.upper()))
 
 
 class Firmware:
@@ -307,7 +319,7 @@ class Firmware:
         """Writable registers in ``addresses`` to their defaults; a pending REG_WRITE dropped."""
         for f in self.registers.fields.values():
             if f.access == "rw" and f.address in addresses:
-                self.registers.set(f, self.registers.defaults.get(f.name, 0))
+                self.registers.set(f.name, self.registers.defaults.get(f.name, 0))
         self._registered = None
         self._set_registered(False)
 
@@ -341,27 +353,35 @@ class ActuatorFirmware(Firmware):
         super().__init__(id, ACTUATOR_REGISTERS, ACTUATOR_DEFAULTS)
         self.goal_writes = 0
         self._overload = 0.0
-        regs = self.registers
-        self._goal = regs.fields["goal_position"]
-        self._torque = regs.fields["torque_enable"]
-        self._error = regs.fields["hardware_error"]
+        fields = self.registers.fields
+        self._goal = fields["goal_position"].address
+        self._error = fields["hardware_error"].address
+        self._torque = fields["torque_enable"].address
+        self._current_limit = fields["current_limit"].address
+        self._command_key: tuple[int, ...] = ()
+        self._command = ServoCommand(0, 0, False, 0, 0)
         self.update(initial, 0.0)
-        regs.set(self._goal, initial.position_ticks)
+        self.registers.set("goal_position", initial.position_ticks)
 
     def hardware_error(self) -> int:
-        return self.registers.memory[self._error.address]
+        return self.registers.memory[self._error]
+
+    @property
+    def busy(self) -> bool:
+        """Moving, or counting toward an overload: the clock should tick it often."""
+        return bool(self.registers.memory[_A.moving]) or self._overload > 0
 
     def _apply(self, address: int, data: bytes) -> None:
         regs = self.registers
         super()._apply(address, data)
         end = address + len(data)
-        if address <= self._goal.address < end:
+        if address <= self._goal < end:
             self.goal_writes += 1
-            regs.set(self._torque, 1)
-        if address <= self._error.address < end:  # the host wrote 0 to it: a clean slate
+            regs.set("torque_enable", 1)
+        if address <= self._error < end:  # the host wrote 0 to it: a clean slate
             self._overload = 0.0
         if self.hardware_error():
-            regs.set(self._torque, 0)
+            regs.set("torque_enable", 0)
 
     def _set_registered(self, flag: bool) -> None:
         self.registers.set("registered", int(flag))
@@ -370,7 +390,7 @@ class ActuatorFirmware(Firmware):
         """Also forget faults and hold where the servo is, so a reset never makes it jump."""
         super()._reset(addresses)
         self._clear_errors()
-        self.registers.set(self._goal, self.registers.get("present_position"))
+        self.registers.set("goal_position", self.registers.get("present_position"))
 
     def _clear_errors(self) -> None:
         self.registers.set("hardware_error", 0)
@@ -381,39 +401,84 @@ class ActuatorFirmware(Firmware):
         with self.registers.lock:
             regs = self.registers
             regs.set("hardware_error", regs.get("hardware_error") | bits)
-            regs.set(self._torque, 0)
+            regs.set("torque_enable", 0)
 
     def command(self) -> ServoCommand:
-        """The goal registers for the plant."""
+        """The goal registers for the plant (the same object while they do not change)."""
         with self.registers.lock:
-            regs = self.registers
-            return ServoCommand(
-                goal_ticks=regs.get(self._goal),
-                speed_raw=regs.get("goal_speed"),
-                torque_enabled=bool(regs.get(self._torque)),
-                torque_limit_raw=regs.get("torque_limit"),
-                current_limit_ma=regs.get("current_limit"),
-            )
+            mem = self.registers.memory
+            key = (*_GOAL_BLOCK.unpack_from(mem, self._goal), mem[self._torque],
+                   *_U16.unpack_from(mem, self._current_limit))
+            if key != self._command_key:
+                goal, speed, torque_limit, torque, current_limit = key
+                self._command_key = key
+                self._command = ServoCommand(goal, speed, bool(torque), torque_limit,
+                                             current_limit)
+            return self._command
 
     def update(self, reading: ServoReading, dt: float) -> None:
-        """Store the plant's readings after ``dt`` seconds and apply the protection rules."""
+        """Store the plant's readings after ``dt`` seconds and apply the protection rules.
+
+        This runs every clock tick for every servo, so it packs bytes directly at addresses
+        taken from the register table once (checked against it at import).
+        """
+        position, speed, current, temperature = reading
+        speed = min(max(speed, -_INT16), _INT16 - 1)
+        current = min(max(current, -_INT16), _INT16 - 1)
         with self.registers.lock:
-            regs = self.registers
-            regs.set("present_position", reading.position_ticks)
-            regs.set("present_speed", reading.speed_raw)
-            regs.set("present_current", reading.current_ma)
-            regs.set("present_temperature", min(max(reading.temperature_c, 0), 255))
-            regs.set("moving", int(reading.speed_raw != 0))
-            cap = regs.get("current_limit") * regs.get("torque_limit") / TORQUE_LIMIT_FULL
-            saturated = regs.get(self._torque) and abs(reading.current_ma) >= _SATURATED * cap
+            mem = self.registers.memory
+            a = _A
+            _POSITION_SPEED.pack_into(mem, a.present_position, min(max(position, 0), 0xFFFF), speed)
+            _S16.pack_into(mem, a.present_current, current)
+            mem[a.present_temperature] = min(max(temperature, 0), 255)
+            mem[a.moving] = speed != 0
+            (torque_limit,) = _U16.unpack_from(mem, a.torque_limit)
+            (current_limit,) = _U16.unpack_from(mem, a.current_limit)
+            cap = current_limit * torque_limit / TORQUE_LIMIT_FULL
+            saturated = mem[a.torque_enable] and abs(current) >= _SATURATED * cap
             rate = _OVERLOAD_RISE_PER_S if saturated else -_OVERLOAD_FALL_PER_S
             self._overload = min(max(self._overload + rate * dt, 0.0), 255.0)
-            regs.set("overload_value", int(self._overload))
+            mem[a.overload_value] = int(self._overload)
             faults = 0
-            if self._overload >= regs.get("overload_threshold"):
+            if self._overload >= mem[a.overload_threshold]:
                 faults |= HardwareFault.OVERLOAD
-            if reading.temperature_c >= regs.get("temperature_limit"):
+            if temperature >= mem[a.temperature_limit]:
                 faults |= HardwareFault.OVERHEATING
-            faults &= regs.get("shutdown")
+            faults &= mem[a.shutdown]
             if faults:
                 self.raise_alert(faults)
+
+
+class _Addresses:
+    """Addresses of the registers :meth:`ActuatorFirmware.update` touches every tick."""
+
+    def __init__(self, registers: Sequence[Register]) -> None:
+        fields = {r.name: r for r in registers}
+        for name in ("present_position", "present_current", "present_temperature", "moving",
+                     "torque_limit", "current_limit", "torque_enable", "overload_value",
+                     "overload_threshold", "temperature_limit", "shutdown"):
+            setattr(self, name, fields[name].address)
+        # The packed layouts below rely on these neighbours and sizes.
+        assert fields["present_speed"].address == fields["present_position"].end
+        assert fields["goal_speed"].address == fields["goal_position"].end
+        assert fields["torque_limit"].address == fields["goal_speed"].end
+        assert fields["present_current"].size == fields["current_limit"].size == 2
+
+    present_position: int
+    present_current: int
+    present_temperature: int
+    moving: int
+    torque_limit: int
+    current_limit: int
+    torque_enable: int
+    overload_value: int
+    overload_threshold: int
+    temperature_limit: int
+    shutdown: int
+
+
+_A = _Addresses(ACTUATOR_REGISTERS)
+_U16 = struct.Struct("<H")
+_S16 = struct.Struct("<h")
+_POSITION_SPEED = struct.Struct("<Hh")
+_GOAL_BLOCK = struct.Struct("<HHH")  # goal position, goal speed, torque limit

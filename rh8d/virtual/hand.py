@@ -19,8 +19,9 @@ default :class:`~rh8d.virtual.plant.KinematicPlant`) and ``external_clock=True``
 moves the servos; the simulator calls :meth:`VirtualHand.advance` after each physics step, which
 pushes every actuator's goal registers into the plant, advances it and stores its readings
 (position, speed, current, temperature; protection included). With the internal clock a thread
-calls it every ``tick_s`` (2 ms) with the real elapsed time. For lockstep pacing ("the sensor
-frames pace everything") a simulator emits a sensor frame, then
+calls it with the real elapsed time every ``tick_s`` (2 ms) while a servo moves or counts
+toward an overload, every 20 ms when the hand is at rest, and at once after a goal write.
+For lockstep pacing ("the sensor frames pace everything") a simulator emits a sensor frame, then
 ``n = hand.wait_goal_write(n, timeout)`` returns once the controller's next packet that writes a
 goal position (its SYNC_WRITE) has been applied, and only then advances the physics. The FTS3
 board's forces come from ``hand.board.set_force_source(fn)``; palm sensors are main-board
@@ -49,8 +50,10 @@ if TYPE_CHECKING:
 
 #: Main-board id of each hand; its actuators follow it (31..38, 41..48).
 MAIN_BOARD_ID = {"right": 30, "left": 40}
-#: How often the internal clock advances the plant, seconds.
+#: How often the internal clock advances the plant while a servo moves or is overloading, s.
 TICK_S = 0.002
+#: How often it advances a hand at rest, s (a goal write wakes it at once).
+IDLE_TICK_S = 0.02
 
 
 def rest_ticks() -> list[int]:
@@ -150,10 +153,15 @@ class VirtualHand:
 
     def _run_clock(self) -> None:
         last = time.perf_counter()
-        while not self._closed.wait(self._tick_s):
+        period = self._tick_s
+        goals = self.goal_writes
+        while not self._closed.is_set():
+            goals = self.wait_goal_write(goals, period)
             now = time.perf_counter()
             self.advance(now - last)
             last = now
+            busy = any(actuator.busy for actuator in self.actuators)
+            period = self._tick_s if busy else max(self._tick_s, IDLE_TICK_S)
 
     # Life cycle.
 

@@ -26,8 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from rh8d.calibration import MX_SPEED_UNIT_TICKS_S
 
@@ -45,8 +44,7 @@ TORQUE_LIMIT_FULL = 1023
 TICK_MAX = 4095
 
 
-@dataclass(frozen=True, slots=True)
-class ServoCommand:
+class ServoCommand(NamedTuple):
     """The goal registers of one actuator, as the firmware hands them to the plant."""
 
     goal_ticks: int
@@ -61,8 +59,7 @@ class ServoCommand:
         return self.current_limit_ma * self.torque_limit_raw / TORQUE_LIMIT_FULL
 
 
-@dataclass(frozen=True, slots=True)
-class ServoReading:
+class ServoReading(NamedTuple):
     """What one actuator's sensors report back to its firmware."""
 
     position_ticks: int

@@ -64,7 +64,7 @@ log = logging.getLogger(__name__)
 
 BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
 #: The longest busy-wait before a reply's deadline, after a sleep that ends this early.
-SPIN_S = 50e-6
+SPIN_S = 20e-6
 _PACKET_OVERHEAD = 10  # header 4, id 1, length 2, instruction 1, CRC 2
 _POLL_S = 0.05  # how often an idle thread checks whether it should stop
 _PR_SET_TIMERSLACK = 29
