@@ -199,20 +199,19 @@ def _after_request(state: ControllerState, obs: Observation, params: ControllerP
     return state
 
 
-def _rotate(r: list[list[float]], v: list[float] | Vector) -> Vector:
-    return (r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
-            r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
-            r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2])
-
-
 def _net_tangential_world(tangential: list[list[float]], pads: list[list[list[float]]],
                           hand: list[list[float]], active: tuple[int, ...]) -> Vector:
     """Sum of the active fingers' tangential forces, rotated pad -> hand base -> world."""
     x = y = z = 0.0
     for i in active:
-        bx, by, bz = _rotate(pads[i], tangential[i])
-        x, y, z = x + bx, y + by, z + bz
-    return _rotate(hand, (x, y, z))
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = pads[i]
+        t0, t1, t2 = tangential[i]
+        x += r00 * t0 + r01 * t1 + r02 * t2
+        y += r10 * t0 + r11 * t1 + r12 * t2
+        z += r20 * t0 + r21 * t1 + r22 * t2
+    (h00, h01, h02), (h10, h11, h12), (h20, h21, h22) = hand
+    return (h00 * x + h01 * y + h02 * z, h10 * x + h11 * y + h12 * z,
+            h20 * x + h21 * y + h22 * z)
 
 
 def _angle(a: Vector, b: Vector) -> float:
@@ -225,11 +224,16 @@ def _angle(a: Vector, b: Vector) -> float:
     return math.atan2(cross, dot)
 
 
+# Enum member lookups cost about 0.15 us each on Python 3.11; the hot path uses aliases.
+_OPEN, _GRASP, _RELEASE = Mode.OPEN, Mode.GRASP, Mode.RELEASE
+_ASK_GRASP = Request.GRASP
+
+
 def step(state: ControllerState, obs: Observation,
          params: ControllerParams) -> tuple[ControllerState, Command]:
     """Advance the controller by one sensor frame; see the module docstring for the law."""
     grasp_type = state.grasp_type
-    if obs.request is Request.GRASP and obs.grasp_type is not None:
+    if obs.request is _ASK_GRASP and obs.grasp_type is not None:
         grasp_type = obs.grasp_type
     active = ACTIVE_FINGERS[grasp_type]
     lists = (obs.normal_n.tolist(), obs.tangential_n.tolist(), obs.pad_rotations.tolist(),
@@ -253,23 +257,23 @@ def step(state: ControllerState, obs: Observation,
     angle = _angle(net, params.gravity_world)
     pushed = math.hypot(*net) >= params.support_min_n and angle > params.support_angle_rad
     mode, count = state.mode, state.support_count
-    if mode is Mode.GRASP:
+    if mode is _GRASP:
         count = count + 1 if pushed else 0
         if count >= params.support_debounce:
-            mode, count = Mode.RELEASE, 0
+            mode, count = _RELEASE, 0
 
     size = state.grasp_size_m
-    if mode is Mode.GRASP:
+    if mode is _GRASP:
         if fn_hat < f_min:
             size -= params.k_grasp_m_per_n * (f_min - fn_hat)
         elif fn_hat > f_max:
             size += params.k_grasp_m_per_n * (fn_hat - f_max)
-    elif mode is Mode.RELEASE:
+    elif mode is _RELEASE:
         size += params.k_release_m_per_n * max(fn_hat, 0.0)
     low, high = params.size_range_m
     size = min(max(size, low), high)
-    if mode is Mode.RELEASE and size >= high:
-        mode = Mode.OPEN
+    if mode is _RELEASE and size >= high:
+        mode = _OPEN
 
     new = ControllerState(mode, state.grasp_type, size, fn_hat, ft_hat, count)
     return new, Command(size, state.grasp_type, mode, None, fn_hat, ft_hat, f_min, f_max,
