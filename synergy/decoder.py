@@ -65,11 +65,6 @@ class PostureDecoder:
         self._upper = [ACTUATOR_RANGES[n].upper for n in POSTURE_ACTUATORS]
         self._type_index = {name: i for i, name in enumerate(self.grasp_types)}
         self._onehot = np.eye(len(self.grasp_types), dtype=np.float32)
-        self._feed: dict[str, NDArray[np.float32]] = {
-            INPUTS[0]: np.zeros((1, self.latent_dim), np.float32),
-            INPUTS[1]: np.zeros((1, len(self.grasp_types)), np.float32),
-            INPUTS[2]: np.zeros((1, 1), np.float32),
-        }
 
     @classmethod
     def load(cls, path: str | Path | None = None, *, threads: int = 1) -> PostureDecoder:
@@ -118,10 +113,12 @@ class PostureDecoder:
             raise ValueError(f"grasp size must be finite (metres), got {grasp_size_m!r}")
         lo, hi = self.size_range
         used = min(max(size, lo), hi)
-        feed = self._feed
-        feed[INPUTS[0]][0] = self._zero_latent if latent is None else self._latent(latent)
-        feed[INPUTS[1]][0] = self._onehot[index]
-        feed[INPUTS[2]][0, 0] = used
+        feed = {
+            INPUTS[0]: np.array([self._zero_latent if latent is None else self._latent(latent)],
+                                np.float32),
+            INPUTS[1]: self._onehot[index : index + 1],
+            INPUTS[2]: np.array([[used]], np.float32),
+        }
         row = self._session.run(self._output, feed)[0][0].tolist()
         targets = {}
         for name, value, low, high in zip(POSTURE_ACTUATORS, row, self._lower, self._upper,
@@ -146,7 +143,10 @@ class PostureDecoder:
         sizes: ArrayLike,
         latents: ArrayLike | None = None,
     ) -> NDArray[np.float64]:
-        """Postures (N, 7) for N grasp types (names or indices), sizes (m) and latents (N, 2)."""
+        """Postures (N, 7) for N grasp types (names or indices), sizes (m) and latents (N, 2).
+
+        Sizes are clamped into the model's range as in ``decode``; ``clamp_sizes`` says which.
+        """
         size, _ = self.clamp_sizes(np.atleast_1d(np.asarray(sizes, dtype=np.float64)))
         if size.ndim != 1:
             raise ValueError(f"sizes must be one-dimensional, got shape {size.shape}")
