@@ -196,6 +196,7 @@ class GraspLoop:
         self._cpu: deque[float] = deque(maxlen=_TIMING_WINDOW)
         self._write_times: deque[float] = deque(maxlen=_TIMING_WINDOW)
         self._stop = threading.Event()
+        self._running = threading.Lock()
         self._thread: threading.Thread | None = None
         self._error: BaseException | None = None
 
@@ -239,7 +240,10 @@ class GraspLoop:
         """Run cycles in this thread until ``max_cycles``, ``until(command)``, or ``stop()``.
 
         Raises :class:`LoopStopped` on a fault, after putting the hand in its safe state.
+        Calling it again resumes (the first frame after a pause is held as stale).
         """
+        if not self._running.acquire(blocking=False):
+            raise RuntimeError("the loop is already running in another thread")
         done = 0
         try:
             if self._frames_at_start is None:
@@ -251,8 +255,10 @@ class GraspLoop:
                     break
         except LoopStopped:
             raise
-        except (fts3.FTS3Error, RH8DError) as err:
+        except (fts3.FTS3Error, RH8DError, OSError) as err:  # OSError: a port went away
             raise LoopStopped(f"grasp loop stopped, hand holds its last posture: {err}") from err
+        finally:
+            self._running.release()
         return self.stats()
 
     def _begin(self) -> None:
@@ -339,10 +345,11 @@ class GraspLoop:
         return cmd
 
     def _interval(self, frame: fts3.ForceFrame) -> float:
-        """Seconds since the previous frame, on the board's clock when both carry it."""
+        """Seconds since the previous frame, on the board's clock when both carry it (the
+        first frame: its age, so one that waited long before the loop began counts stale)."""
         prev, self._prev_frame = self._prev_frame, frame
         if prev is None:
-            return 0.0
+            return max(0.0, frame.age_s())
         if frame.board_time_s is not None and prev.board_time_s is not None:
             return frame.board_time_s - prev.board_time_s
         return frame.host_time_s - prev.host_time_s

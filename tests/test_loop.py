@@ -196,6 +196,8 @@ def test_a_stalled_sensor_stops_the_loop_holding_the_grasp(
     goals = [virtual.servo(i).registers.read(30, 2) for i in IDS.values()]
     loop.start()
     time.sleep(0.1)
+    with pytest.raises(RuntimeError, match="already running"):
+        loop.run(max_cycles=1)  # one loop at a time
     virtual.board.inject(StalledStream())
     deadline = time.monotonic() + 2.0
     while loop.running and time.monotonic() < deadline:
