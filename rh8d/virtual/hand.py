@@ -10,7 +10,7 @@
 
 As a process (what ``rh8d sim`` runs)::
 
-    python -m rh8d.virtual.hand [--side left] [--no-pacing] [--bit-flip-rate 0.01] ...
+    python -m rh8d.virtual [--side left] [--no-pacing] [--bit-flip-rate 0.01] ...
 
 prints ``control: /dev/pts/N`` and ``sensors: /dev/pts/M`` and serves until interrupted.
 
@@ -58,7 +58,7 @@ IDLE_TICK_S = 0.02
 
 def rest_ticks() -> list[int]:
     """Where the actuators start: each joint at 0 rad, or its nearest limit."""
-    joints = Calibration.model_validate({}).joints
+    joints = Calibration().joints
     return [joints[name].to_ticks(0.0) for name in ACTUATORS]
 
 
@@ -195,11 +195,11 @@ def _start_board() -> VirtualFTS3Board:
     return board
 
 
-# The process (`rh8d sim`).
+# The process (`rh8d sim`, `python -m rh8d.virtual`).
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``rh8d sim`` / ``python -m rh8d.virtual.hand``."""
+    """The options of ``rh8d sim`` / ``python -m rh8d.virtual``."""
     parser.add_argument("--side", choices=sorted(MAIN_BOARD_ID), default="right",
                         help="which hand: ids 30-38 (right) or 40-48 (left)")
     parser.add_argument("--no-pacing", dest="paced", action="store_false",
@@ -245,12 +245,9 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m rh8d.virtual.hand",
+        prog="python -m rh8d.virtual",
         description="Serve a virtual RH8D (servo bus and FTS3 board) on pseudo-terminals.",
     )
     add_arguments(parser)
     return run(parser.parse_args(argv))
 
-
-if __name__ == "__main__":
-    sys.exit(main())
