@@ -23,6 +23,8 @@ Model choices, each documented here because no datasheet gives them:
 * **Contacts.** Elliptic cones, impedance ratio 10, Newton solver, 10 noslip iterations,
   implicitfast, 2 ms steps, condim 4, solref 0.005 1, solimp 0.95 0.99 0.001, object
   friction priority and joint armature on the light finger links (DESIGN.md B3).
+* **Shapes.** Phalanges are capsules of the description's 8 mm radius; the palm is a box
+  spanning the finger roots, the forearm a capsule (the description gives neither).
 * **Pads.** An 11 mm x 2 mm disc on each pad frame, its outer face 2 mm out along the
   pad normal (+x), so it protrudes 1 mm beyond the distal capsule; a site marks the pad
   frame. :meth:`World.pad_forces` sums every contact on the distal link and its pad,
@@ -67,8 +69,8 @@ DEFAULT_FLANGE_QUAT = (1.0, 0.0, 0.0, 0.0)
 #: World-from-base rotation of a top grasp: fingers along world +x, palm facing down.
 TOP_GRASP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 #: Scripted tripod postures (q8, radians) for a 6 cm object such as the bottle: open; the
-#: pads of thumb, index and middle just spanning it; a firm squeeze; a loose one that
-#: only touches.
+#: pads of thumb, index and middle just spanning it (a loose grasp that only touches); a
+#: firm squeeze.
 TRIPOD_OPEN = np.array([0.0, 0.0, 0.0, 0.78, 0.0, 0.2, 0.2, 0.0])
 TRIPOD_CONTACT = np.array([0.0, 0.0, 0.0, 0.78, 0.2, 0.5, 0.5, 0.0])
 TRIPOD_FIRM = np.array([0.0, 0.0, 0.0, 0.78, 0.35, 0.65, 0.65, 0.0])
@@ -91,17 +93,22 @@ _EQ_SOLREF = "0.004 1"
 _PERSON_STIFFNESS = 300.0  # N/m
 _PERSON_DAMPING = 20.0  # N s/m
 
+JOINT_DAMPING = 0.002  # N m s/rad, bearing friction; the servos' damping is in the actuators
+#: Forearm collision capsule (radius, from and to along the base z axis), metres; the
+#: description gives no shape for it.
+FOREARM_CAPSULE = (0.035, 0.03, 0.14)
+#: The flange adapter under the forearm (mass kg, radius m, half-thickness m): an assumption.
+FLANGE_ADAPTER = (0.05, 0.03, 0.01)
+
+
+def _actuated_joint(actuator: str) -> str:
+    """The joint an actuator drives: itself, or the first finger's proximal joint it flexes."""
+    fingers = [f for f, a in desc.FLEXION_ACTUATOR.items() if a == actuator]
+    return f"{fingers[0]}_proximal" if fingers else actuator
+
+
 #: The joint each actuator drives, in bus order (desc.ACTUATORS).
-ACTUATED_JOINTS: tuple[str, ...] = (
-    "wrist_rotation",
-    "wrist_adduction",
-    "wrist_flexion",
-    "thumb_adduction",
-    "thumb_proximal",
-    "index_proximal",
-    "middle_proximal",
-    "ring_proximal",
-)
+ACTUATED_JOINTS: tuple[str, ...] = tuple(_actuated_joint(a) for a in desc.ACTUATORS)
 
 
 class WorldError(ValueError):
@@ -162,23 +169,26 @@ class _HandBuilder:
                 armature = WRIST_ARMATURE if joint.name.startswith("wrist") else FINGER_ARMATURE
                 lines.append(f'{indent}  <joint name="{joint.name}" axis="{_vec(joint.axis)}" '
                              f'range="{joint.lower:.10g} {joint.upper:.10g}" '
-                             f'armature="{armature:g}" damping="0.002"/>')
+                             f'armature="{armature:g}" damping="{JOINT_DAMPING:g}"/>')
             lines.append(self.body(joint.child, indent + "  "))
             lines.append(f"{indent}</body>")
         return "\n".join(line for line in lines if line)
 
     def geoms(self, link: str, indent: str) -> str:
         """Collision shapes of one link (capsules of the phalanx radius; pad disc; palm box)."""
-        mass = _link_mass(link) if link != "base" else 0.05
+        adapter_mass, adapter_radius, adapter_half = FLANGE_ADAPTER
+        mass = _link_mass(link) if link != "base" else adapter_mass
         r = desc.PHALANX_RADIUS
         hand = f'class="hand" mass="{mass:g}"'
         children = self.by_parent.get(link, [])
         if link == "base":
-            return f'{indent}<geom {hand} type="cylinder" size="0.03 0.01" pos="0 0 -0.01"/>'
+            return (f'{indent}<geom {hand} type="cylinder" '
+                    f'size="{adapter_radius:g} {adapter_half:g}" pos="0 0 {-adapter_half:g}"/>')
         if link == "forearm":
-            return (f'{indent}<geom {hand} type="capsule" size="0.035" '
-                    f'fromto="0 0 0.03 0 0 0.14"/>')
-        if link == "palm_axis":
+            radius, start, end = FOREARM_CAPSULE
+            return (f'{indent}<geom {hand} type="capsule" size="{radius:g}" '
+                    f'fromto="0 0 {start:g} 0 0 {end:g}"/>')
+        if link == "palm_axis":  # the wrist's mass, no shape of its own
             return f'{indent}<geom class="ghost" mass="{mass:g}" type="sphere" size="0.015"/>'
         if link == "palm":
             return f'{indent}<geom {hand} type="box" {_palm_box(self.tree)}/>'
