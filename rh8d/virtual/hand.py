@@ -92,7 +92,11 @@ class VirtualHand:
         self._bus = ServoBus(list(self._devices.values()), baudrate=baudrate, paced=paced,
                              faults=faults)
         self.control_port: str = self._bus.path
-        self.board: VirtualFTS3Board | None = _start_board() if sensors else None
+        try:
+            self.board: VirtualFTS3Board | None = _start_board() if sensors else None
+        except BaseException:
+            self._bus.close()
+            raise
         self.sensor_port: str | None = self.board.path if self.board is not None else None
         self._closed = threading.Event()
         self._tick_s = tick_s
