@@ -185,9 +185,9 @@ class _HandBuilder:
             return (f'{indent}<geom {hand} type="cylinder" '
                     f'size="{adapter_radius:g} {adapter_half:g}" pos="0 0 {-adapter_half:g}"/>')
         if link == "forearm":
-            radius, start, end = FOREARM_CAPSULE
+            radius, z0, z1 = FOREARM_CAPSULE
             return (f'{indent}<geom {hand} type="capsule" size="{radius:g}" '
-                    f'fromto="0 0 {start:g} 0 0 {end:g}"/>')
+                    f'fromto="0 0 {z0:g} 0 0 {z1:g}"/>')
         if link == "palm_axis":  # the wrist's mass, no shape of its own
             return f'{indent}<geom class="ghost" mass="{mass:g}" type="sphere" size="0.015"/>'
         if link == "palm":
