@@ -329,14 +329,39 @@ class Bus:
         budget = ((len(request) + expected) * self._byte_s
                   + len(replies) * self.return_delay_s + self.latency_s)
         deadline = time.monotonic() + budget
-        last = len(replies) - 1
-        return [
-            self._receive(id, length, _PREFIX if i < last else 0, deadline)
-            for i, (id, length) in enumerate(replies)
-        ]
+        packets: list[StatusPacket] = []
+        missing: list[int] = []
+        for i, (id, length) in enumerate(replies):
+            later = [later_id for later_id, _ in replies[i + 1:]]
+            try:
+                packet = self._receive(id, length, _PREFIX if later else 0, later, deadline)
+            except BusTimeoutError as exc:
+                self._missing([*missing, id, *later], str(exc))
+            if packet is None:
+                missing.append(id)
+            else:
+                packets.append(packet)
+        if missing:
+            self._missing(missing)
+        return packets
 
-    def _receive(self, id: int, length: int, lookahead: int, deadline: float) -> StatusPacket:
-        """The status packet of ``id`` with ``length`` parameter bytes, or an error."""
+    def _missing(self, ids: list[int], detail: str = "") -> NoReturn:
+        for id in ids:
+            self._stats.timeouts += 1
+            self._stats.of(id).timeouts += 1
+        names = ", ".join(map(str, ids))
+        raise BusTimeoutError(
+            f"no reply from id{'s' * (len(ids) > 1)} {names} on {self.port_name}"
+            + (f" ({detail})" if detail else ""), tuple(ids)
+        )
+
+    def _receive(
+        self, id: int, length: int, lookahead: int, later: list[int], deadline: float
+    ) -> StatusPacket | None:
+        """The status packet of ``id`` with ``length`` parameter bytes, or an error.
+
+        None when the reply of a ``later`` id comes instead: ``id`` is missing (silent).
+        """
         buf, stats = self._rx, self._stats
         self._fill(_PREFIX, _PREFIX, deadline, id)
         start = buf.find(HEADER)
@@ -347,6 +372,8 @@ class Bus:
             self._fill(_PREFIX, _PREFIX, deadline, id)
             start = buf.find(HEADER)
         announced = buf[5] | buf[6] << 8
+        if buf[4] in later:
+            return None
         if buf[4] != id or not 4 <= announced <= 4 + _max_stuffed(length):
             self._framing_error(id, f"expected a reply from id {id} with {length} bytes of data, "
                                 f"got a prefix naming id {buf[4]} and length {announced}")
@@ -383,12 +410,7 @@ class Bus:
                 self._port.timeout = remaining
                 buf += self._port.read(missing)
         if len(buf) < need:
-            self._stats.timeouts += 1
-            self._stats.of(id).timeouts += 1
-            raise BusTimeoutError(
-                f"no complete reply from id {id} on {self.port_name} "
-                f"(got {len(buf)} of {need} bytes in time)", (id,)
-            )
+            raise BusTimeoutError(f"got {len(buf)} of {need} bytes from id {id} in time", (id,))
 
     def _framing_error(self, id: int, message: str, raw: bytes = b"") -> NoReturn:
         self._stats.crc_errors += 1
