@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from enum import Enum, StrEnum
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -81,7 +81,7 @@ ACTIVE_FINGERS: dict[GraspType, tuple[int, ...]] = {
 }
 
 
-class Hold(Enum):
+class Hold(StrEnum):
     """Why a step held the grasp instead of running the law."""
 
     MISSING = "missing"  # an active finger's reading is NaN

@@ -15,6 +15,14 @@ off). Faults that stop it: a stalled or failed sensor stream (no frame within th
 sensor's staleness limit or ``frame_timeout_s``), a bus error or hardware alert (also
 any non-zero hardware-error register, checked every ``state_every`` cycles), and more
 than ``max_held`` consecutive frames that the law's input policy held.
+
+A grasp in a few lines (``rh8d sim`` or a real hand; ``rh8d plot run.mcap`` draws it)::
+
+    with RH8D.open(control_port) as hand, FTS3(sensor_port) as sensors, \
+            GraspLoop(hand, sensors, PostureDecoder.load(), FixedArmPose(),
+                      log="run.mcap") as loop:
+        loop.grasp("tripod")
+        loop.run(max_cycles=500)      # ten seconds of 50 Hz frames, in this thread
 """
 
 from __future__ import annotations
