@@ -4,8 +4,9 @@
 Cases, each timed over several runs (median and spread printed):
 
 * ``physics, hand free``: the world stepping with the hand open in the air (no contacts);
-* ``physics, bottle held``: the 380 g bottle held in a firm tripod grasp (contacts,
-  elliptic cones and noslip at work), plus one pad-force read per 20 ms sensor frame;
+* ``physics, bottle held``: the 380 g bottle held 10 cm over the table in a firm tripod
+  grasp (contacts, elliptic cones and noslip at work), plus one pad-force read per 20 ms
+  sensor frame;
 * ``simulation frames, no host``: :class:`Simulation` at full speed, so also the virtual
   servos and the FTS3 board's line per frame, but no driver or controller on the ports.
 
@@ -22,10 +23,12 @@ import statistics
 import time
 from collections.abc import Callable
 
+import numpy as np
+
 from rh8d.calibration import Calibration
 from rh8d.description import ACTUATORS
 from rh8d.virtual.simulation import Simulation
-from rh8d.virtual.world import TIMESTEP_S, TRIPOD_FIRM, World
+from rh8d.virtual.world import TIMESTEP_S, World
 
 FRAME_STEPS = round(0.02 / TIMESTEP_S)
 
@@ -51,7 +54,10 @@ def main() -> None:
         free.step(round(seconds / TIMESTEP_S))
 
     held = World("bottle")
-    held.scripted_grasp()
+    flange = held.scripted_grasp()
+    for i in range(1, 501):  # lift it 10 cm in a second
+        held.set_flange_pose(flange.pos + np.array([0.0, 0.0, 0.1 * i / 500]), flange.quat)
+        held.step(1)
 
     def run_held(seconds: float) -> None:
         for _ in range(round(seconds / 0.02)):
@@ -59,25 +65,36 @@ def main() -> None:
             held.pad_forces()
 
     sim = Simulation(held, speed=math.inf)
-    joints = Calibration.model_validate({}).joints
-    for i, name in enumerate(ACTUATORS):  # what a host's first goal write would do
-        registers = sim.hand.actuators[i].registers
-        registers.write(30, 2, joints[name].to_ticks(float(TRIPOD_FIRM[i])))
-        registers.write(24, 1, 1)
 
-    cases = [("physics, hand free", run_free), ("physics, bottle held", run_held),
-             ("simulation frames, no host", sim.run)]
+    def servos_hold() -> None:
+        """A host's goal write that keeps the grip below the current limit (a saturated
+        servo would trip its overload protection): 0.05 rad past the contact per finger."""
+        joints = Calibration.model_validate({}).joints
+        goals = held.actuator_positions() + np.where(np.arange(8) >= 4, 0.05, 0.0)
+        for i, name in enumerate(ACTUATORS):
+            registers = sim.hand.actuators[i].registers
+            registers.write(30, 2, joints[name].to_ticks(float(goals[i])))
+            registers.write(24, 1, 1)
+
+    cases: list[tuple[str, Callable[[float], None], Callable[[], None] | None]] = [
+        ("physics, hand free", run_free, None),
+        ("physics, bottle held", run_held, None),
+        ("simulation frames, no host", sim.run, servos_hold),
+    ]
     print(f"{'case':32s} {'median':>10s} {'min':>8s} {'max':>8s}  (sim s per wall s, "
           f"{args.runs} runs of {args.sim_seconds:g} s)")
     try:
-        for name, run in cases:
+        for name, run, setup in cases:
+            if setup is not None:
+                setup()
             run(0.2)  # warm up
             factors = [realtime_factor(run, args.sim_seconds) for _ in range(args.runs)]
             print(f"{name:32s} {statistics.median(factors):9.1f}x {min(factors):7.1f}x "
                   f"{max(factors):7.1f}x")
     finally:
         sim.close()
-    print(f"still held after the runs: bottle at z = {held.object_pose().pos[2]:.3f} m")
+    lift = held.object_pose().pos[2] - held.spec.half_height
+    print(f"after the runs the bottle is {lift * 1000:.0f} mm over the table (held: 100)")
 
 
 if __name__ == "__main__":
