@@ -69,6 +69,9 @@ def _frame() -> tuple[Observation, fts3.ForceFrame]:
 
 
 def bench_parts(n: int) -> None:
+    # Scale for other machines: a modern desktop core runs this in about 25-30 us.
+    _report("reference [x*x for 1000 x]", _cpu_per_call(lambda: [x * x for x in range(1000)],
+                                                        n // 10, batch=100))
     params = ControllerParams()
     obs, frame = _frame()
     state = ControllerState(Mode.GRASP, GraspType.TRIPOD, 0.07, 1.0, 0.3)

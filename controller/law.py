@@ -153,16 +153,10 @@ _NAN3 = (math.nan, math.nan, math.nan)
 Vector = tuple[float, float, float]
 
 
-def _hold_reason(obs: Observation, params: ControllerParams, active: tuple[int, ...],
-                 lists: tuple[list[float], list[list[float]], list[list[list[float]]],
-                              list[list[float]]]) -> Hold | None:
-    """The input policy: the first reason this observation cannot be used, if any."""
-    if not (math.isfinite(obs.dt_s) and 0.0 <= obs.dt_s <= params.stale_after_s):
+def _reading_fault(dt_s: float, readings: list[float], params: ControllerParams) -> Hold | None:
+    """The input policy for the frame interval and the active fingers' readings."""
+    if not (math.isfinite(dt_s) and 0.0 <= dt_s <= params.stale_after_s):
         return Hold.STALE
-    normal, tangential, pads, hand = lists
-    readings = [normal[i] for i in active]
-    for i in active:
-        readings += tangential[i]
     # A finite sum means every term is finite (NaN and inf propagate); classify otherwise.
     if not math.isfinite(sum(readings)):
         if any(v != v for v in readings):
@@ -171,11 +165,6 @@ def _hold_reason(obs: Observation, params: ControllerParams, active: tuple[int, 
             return Hold.NON_FINITE
     if max(map(abs, readings)) > params.max_force_n:
         return Hold.OUT_OF_RANGE
-    pose = hand[0] + hand[1] + hand[2]
-    for i in active:
-        pose += pads[i][0] + pads[i][1] + pads[i][2]
-    if not math.isfinite(sum(map(abs, pose))):
-        return Hold.BAD_POSE
     return None
 
 
@@ -236,16 +225,23 @@ def step(state: ControllerState, obs: Observation,
     if obs.request is _ASK_GRASP and obs.grasp_type is not None:
         grasp_type = obs.grasp_type
     active = ACTIVE_FINGERS[grasp_type]
-    lists = (obs.normal_n.tolist(), obs.tangential_n.tolist(), obs.pad_rotations.tolist(),
-             obs.hand_orientation.tolist())
-    reason = _hold_reason(obs, params, active, lists)
+    normal, tangential = obs.normal_n.tolist(), obs.tangential_n.tolist()
+    readings = [normal[i] for i in active]
+    for i in active:
+        readings += tangential[i]
+    reason = _reading_fault(obs.dt_s, readings, params)
+    if reason is None:
+        net = _net_tangential_world(tangential, obs.pad_rotations.tolist(),
+                                    obs.hand_orientation.tolist(), active)
+        # With finite readings, a non-finite pose entry makes the net force non-finite.
+        if not math.isfinite(net[0] + net[1] + net[2]):
+            reason = Hold.BAD_POSE
     if reason is not None:
         return state, _held(state, params, reason)
 
     state = _after_request(state, obs, params, grasp_type)
-    normal, tangential, pads, hand = lists
     n = len(active)
-    fn = sum([normal[i] for i in active]) / n
+    fn = sum(readings[:n]) / n
     tx, ty, tz = map(sum, zip(*[tangential[i] for i in active], strict=True))
     ft = math.hypot(tx / n, ty / n, tz / n)
     fn_hat = params.alpha_normal * fn + (1.0 - params.alpha_normal) * state.normal_hat_n
@@ -253,7 +249,6 @@ def step(state: ControllerState, obs: Observation,
     f_min = params.gain * ft_hat + params.force_offset_n
     f_max = f_min + params.band_n
 
-    net = _net_tangential_world(tangential, pads, hand, active)
     angle = _angle(net, params.gravity_world)
     pushed = math.hypot(*net) >= params.support_min_n and angle > params.support_angle_rad
     mode, count = state.mode, state.support_count

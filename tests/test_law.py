@@ -265,12 +265,20 @@ def test_a_stale_frame_holds_everything(
     assert cmd.grasp_size_m == state.grasp_size_m
 
 
-@given(states(), observations())
-def test_a_bad_pose_holds_everything(state: ControllerState, obs: Observation) -> None:
-    hand = obs.hand_orientation.copy()
-    hand[1, 2] = math.nan
-    new, cmd = step(state, Observation(obs.normal_n, obs.tangential_n, obs.pad_rotations,
-                                       hand, obs.dt_s), PARAMS)
+@given(states(), observations(), st.sampled_from([math.nan, math.inf]), st.booleans(),
+       st.integers(0, 2), st.integers(0, 2), st.integers(0, 2))
+def test_a_bad_pose_holds_everything(
+    state: ControllerState, obs: Observation, bad: float, in_hand: bool, slot: int, row: int,
+    col: int,
+) -> None:
+    hand, pads = obs.hand_orientation.copy(), obs.pad_rotations.copy()
+    if in_hand:
+        hand[row, col] = bad
+    else:
+        active = ACTIVE_FINGERS[state.grasp_type]
+        pads[active[slot % len(active)], row, col] = bad
+    new, cmd = step(state, Observation(obs.normal_n, obs.tangential_n, pads, hand, obs.dt_s),
+                    PARAMS)
     assert new is state and cmd.hold is Hold.BAD_POSE
 
 
