@@ -156,12 +156,18 @@ class VirtualHand:
         return self._bus.wait_goal_write(after, timeout)
 
     def _run_clock(self) -> None:
+        """Tick at the period, or sooner when a goal write changed some servo's command."""
         last = time.perf_counter()
         period = self._tick_s
         goals = self.goal_writes
+        commands = [a.command() for a in self.actuators]
         while not self._closed.is_set():
-            goals = self.wait_goal_write(goals, period)
+            goals = self.wait_goal_write(goals, max(0.0, last + period - time.perf_counter()))
             now = time.perf_counter()
+            latest = [a.command() for a in self.actuators]
+            if now < last + period and latest == commands:
+                continue  # a goal write that changed nothing: no need to tick early
+            commands = latest
             self.advance(now - last)
             last = now
             busy = any(actuator.busy for actuator in self.actuators)
