@@ -21,7 +21,18 @@ from pathlib import Path
 import numpy as np
 
 import fts3
-from controller import ControllerParams, ControllerState, GraspType, Mode, Observation, step
+from controller import (
+    ControllerParams,
+    ControllerState,
+    FixedArmPose,
+    GraspLoop,
+    GraspType,
+    Mode,
+    Observation,
+    step,
+)
+from rh8d.hand import RH8D
+from rh8d.virtual import VirtualHand
 from synergy.decoder import PostureDecoder
 from synergy.kinematics import fingertip_frames
 
@@ -86,11 +97,6 @@ def bench_parts(n: int) -> None:
 
 
 def bench_cycle(cycles: int) -> None:
-    from rh8d.hand import RH8D
-
-    from controller import FixedArmPose, GraspLoop
-    from rh8d.virtual import VirtualHand
-
     with VirtualHand(paced=False) as hand, tempfile.TemporaryDirectory() as tmp:
         assert hand.sensor_port is not None and hand.board is not None
         hand.board.set_force_source(np.array([[-1.0, 0.1, 0.0]] * 3 + [[np.nan] * 3] * 2))
