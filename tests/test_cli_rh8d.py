@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -76,3 +77,16 @@ def test_help_explains_each_command(
         build_parser().parse_args([command, "--help"])
     assert exit.value.code == 0
     assert words in " ".join(capsys.readouterr().out.split())
+
+
+@pytest.mark.slow
+def test_example_scans_moves_every_joint_and_prints_the_state() -> None:
+    example = Path(__file__).resolve().parent.parent / "examples" / "scan_and_move.py"
+    result = subprocess.run([sys.executable, str(example)], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    moved = [line.split() for line in result.stdout.splitlines() if line.startswith("moved")]
+    assert [words[1] for words in moved] == list(ACTUATORS)
+    for words in moved:  # "moved NAME start -> reached -> start rad": each went to a limit
+        assert abs(float(words[4]) - float(words[2])) > 0.7
+    assert result.stdout.count("found id") == 9 and "end:" in result.stdout

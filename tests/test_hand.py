@@ -33,9 +33,15 @@ def settle(rh8d: RH8D) -> None:
 
 
 def wait_still(rh8d: RH8D, timeout: float = 3.0) -> None:
+    """Until no joint moves and each is at its goal (right after a command, none moves yet)."""
     deadline = time.monotonic() + timeout
-    while any(rh8d.read_state().moving.values()):
-        assert time.monotonic() < deadline, "joints still moving"
+    while True:
+        state = rh8d.read_state()
+        if not any(state.moving.values()) and all(
+            abs(state.positions_rad[n] - state.goals_rad[n]) < 0.005 for n in ACTUATORS
+        ):
+            return
+        assert time.monotonic() < deadline, "joints did not settle"
         time.sleep(0.02)
 
 
