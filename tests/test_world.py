@@ -99,6 +99,22 @@ def test_firm_tripod_grasp_holds_the_bottle_without_creep() -> None:
 
 
 @pytest.mark.slow
+def test_a_person_pushing_from_below_turns_the_pad_forces_against_gravity() -> None:
+    world = World("bottle")
+    flange = world.scripted_grasp(FIRM)
+    _lift(world, flange, 0.10)
+    weight = world.object_mass() * 9.81
+    assert _force_on_object(world)[2] == pytest.approx(weight, abs=0.05)  # the pads carry it
+    world.person_hold(world.object_pose().pos + np.array([0.0, 0.0, 0.01]), max_force_n=8.0)
+    world.step(_steps(0.5))
+    push = world.person_force()
+    assert push[2] > weight + 2.0  # the person carries the weight and pushes on
+    # Now the pads hold the object down: the sensors see the support (force balance).
+    np.testing.assert_allclose(_force_on_object(world), -(push - [0, 0, weight]), atol=0.05)
+    assert _force_on_object(world)[2] < -2.0
+
+
+@pytest.mark.slow
 def test_loose_grasp_lets_the_bottle_slip() -> None:
     world = World("bottle")
     flange = world.scripted_grasp(CONTACT)
@@ -231,6 +247,35 @@ def test_bad_input_is_a_typed_error_and_changes_nothing(call: object, message: s
     np.testing.assert_array_equal(world.actuator_targets(), before[0])
     assert world.object_mass() == before[1]
     np.testing.assert_array_equal(world.flange_target().quat, before[2])
+
+
+def test_the_catalog_spans_the_papers_objects_from_1_g_to_380_g() -> None:
+    masses = [spec.mass_kg for spec in objects.CATALOG.values()]
+    assert len(masses) == 10
+    assert min(masses) == pytest.approx(0.001)
+    assert max(masses) == pytest.approx(0.380)
+    for name in ("bottle", "chips_can", "foam_brick", "plastic_cup"):
+        assert name in objects.CATALOG
+    for spec in objects.CATALOG.values():
+        assert 0.3 <= spec.friction <= 1.0
+        assert spec.grasps
+    assert objects.get("plastic_cup").crush_limit_n < objects.get("bottle").crush_limit_n
+
+
+@given(st.sampled_from(["box", "cylinder", "sphere"]), st.integers(0, 4),
+       st.floats(-1.0, 1.0), st.floats(-1.0, 3.0))
+def test_object_specs_refuse_impossible_shapes_masses_and_friction(
+    shape: objects.Shape, n_sizes: int, mass: float, friction: float
+) -> None:
+    valid = (n_sizes == {"box": 3, "cylinder": 2, "sphere": 1}[shape] and mass > 0
+             and 0 < friction <= 2)
+    make = lambda: objects.ObjectSpec("thing", shape, (0.02,) * n_sizes, mass,  # noqa: E731
+                                      friction, 1.0, ("pinch",))
+    if valid:
+        assert make().mass_kg == mass
+    else:
+        with pytest.raises(ValueError):
+            make()
 
 
 def test_unknown_catalog_object_is_named_in_the_error() -> None:
