@@ -269,8 +269,10 @@ def test_object_specs_refuse_impossible_shapes_masses_and_friction(
 ) -> None:
     valid = (n_sizes == {"box": 3, "cylinder": 2, "sphere": 1}[shape] and mass > 0
              and 0 < friction <= 2)
-    make = lambda: objects.ObjectSpec("thing", shape, (0.02,) * n_sizes, mass,  # noqa: E731
-                                      friction, 1.0, ("pinch",))
+    def make() -> objects.ObjectSpec:
+        return objects.ObjectSpec("thing", shape, (0.02,) * n_sizes, mass, friction, 1.0,
+                                  ("pinch",))
+
     if valid:
         assert make().mass_kg == mass
     else:
