@@ -18,7 +18,7 @@ from rh8d import RH8D, Bus, BusError, HandState
 from rh8d.bus import device_name
 from rh8d.hand import MAIN_BOARD_ID
 
-SPEED_RAD_S = 1.5
+SPEED_RAD_S = 4.0
 
 
 @contextlib.contextmanager
