@@ -61,8 +61,13 @@ def _dec(x: float | str | None) -> float:
     return math.nan if x is None else float(x)
 
 
+def _enc_nested(x: Any) -> Any:
+    return [_enc_nested(v) for v in x] if isinstance(x, list) else _enc(x)
+
+
 def _enc_array(a: FloatArray) -> Any:
-    return [_enc_array(row) for row in a] if a.ndim else _enc(float(a))
+    data = a.tolist()
+    return data if np.isfinite(a).all() else _enc_nested(data)
 
 
 def _dec_array(data: Any) -> FloatArray:
