@@ -1,4 +1,4 @@
-# Scan the RH8D's bus, move every joint through its range and back, and print the hand's state.
+# Scan the RH8D's bus, move every joint to a limit and back, and print the hand's state.
 """Runs on a virtual hand by default (started in this process); ``--port P`` for a real one.
 
     python examples/scan_and_move.py
@@ -71,16 +71,19 @@ def main() -> int:
                           f"{reply.firmware}: {device_name(reply.id)}")
             with RH8D.open(port, args.side) as hand:
                 print_state("start:", hand.read_state())
-                for name in hand.joint_names:
+                start = hand.read_state().positions_rad
+                far = {}  # each joint to the limit farther from where it starts
+                for name, angle in start.items():
                     joint = hand.calibration.joints[name]
-                    start = hand.read_state().positions_rad[name]
                     middle = (joint.lower_rad + joint.upper_rad) / 2
-                    hand.command({name: joint.upper_rad if start < middle else joint.lower_rad},
-                                 speed=SPEED_RAD_S)
-                    reached = wait_until_settled(hand).positions_rad[name]
-                    hand.command({name: start}, speed=SPEED_RAD_S)
-                    wait_until_settled(hand)
-                    print(f"moved {name} {start:+.3f} -> {reached:+.3f} -> {start:+.3f} rad")
+                    far[name] = joint.upper_rad if angle < middle else joint.lower_rad
+                hand.command(far, speed=SPEED_RAD_S)
+                reached = wait_until_settled(hand).positions_rad
+                hand.command(start, speed=SPEED_RAD_S)
+                wait_until_settled(hand)
+                for name in hand.joint_names:
+                    print(f"moved {name} {start[name]:+.3f} -> {reached[name]:+.3f} -> "
+                          f"{start[name]:+.3f} rad")
                 print_state("end:", hand.read_state())
     except BusError as exc:
         print(f"bus error: {exc}", file=sys.stderr)
