@@ -112,8 +112,12 @@ class Simulation:
             self.world.side, plant=self.plant, external_clock=True, sensors=False,
             paced=speed <= 1 if bus_paced is None else bus_paced,
         )
-        self.board = VirtualFTS3Board(paced=False, force_source=PadForceSource(self.world),
-                                      noise_n=sensor_noise_n, seed=seed)
+        try:
+            self.board = VirtualFTS3Board(paced=False, force_source=PadForceSource(self.world),
+                                          noise_n=sensor_noise_n, seed=seed)
+        except BaseException:
+            self.hand.close()
+            raise
         self.board.start()
         self.control_port: str = self.hand.control_port
         self.sensor_port: str = self.board.path
