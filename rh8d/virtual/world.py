@@ -475,7 +475,7 @@ class World:
         if not (math.isfinite(ramp_s) and ramp_s >= 0):
             raise WorldError(f"ramp_s must be a finite time >= 0, got {ramp_s}")
         steps = round(ramp_s / TIMESTEP_S)
-        if steps <= 1:
+        if steps <= 1 or np.array_equal(q, self.data.ctrl):
             self._ramp = None
             self.data.ctrl[:] = q
         else:
