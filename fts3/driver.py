@@ -79,7 +79,7 @@ class FTS3:
         queue_size: int = 1024,
         command_timeout_s: float = 0.5,
     ) -> None:
-        if stale_after_s <= 0 or period_s <= 0 or queue_size < 1 or command_timeout_s <= 0:
+        if not (stale_after_s > 0 and period_s > 0 and queue_size >= 1 and command_timeout_s > 0):
             raise ValueError(
                 "stale_after_s, period_s, command_timeout_s and queue_size must be > 0"
             )
@@ -100,6 +100,7 @@ class FTS3:
         self._waited = 0
         self._queue: collections.deque[ForceFrame] = collections.deque(maxlen=queue_size)
         self._queue_on = False
+        self._consumer = 0  # which frames() iterator owns the queue
         self._dropped = 0
         self._replies: collections.deque[Reply] = collections.deque(maxlen=64)
         self._n_replies = 0
@@ -110,6 +111,7 @@ class FTS3:
         self._missed = 0
         self._receipts: collections.deque[float] = collections.deque(maxlen=_RATE_WINDOW)
         self._tare: FloatArray | None = None
+        self._tare_frames: list[ForceFrame] | None = None  # raw frames while tare() collects
         self._error: BaseException | None = None
         self._closed = False
         self._opened_at = time.monotonic()
@@ -131,6 +133,8 @@ class FTS3:
         Raises StaleStreamError when no frame came for ``stale_after_s``, FTS3TimeoutError
         when none came within ``timeout``, FTS3Error once closed or the port failed.
         """
+        if not timeout >= 0:
+            raise ValueError(f"timeout must be >= 0 seconds, got {timeout}")
         deadline = time.monotonic() + timeout
         with self._cond:
             while True:
@@ -149,28 +153,33 @@ class FTS3:
 
         Frames are queued from this call on (up to ``queue_size``); a consumer that falls
         further behind loses the oldest ones, counted in ``stats.dropped``. One consumer at
-        a time: a second call restarts the queue. Raises StaleStreamError like ``wait_frame``.
+        a time: a second call restarts the queue and ends the first iterator. Raises
+        StaleStreamError like ``wait_frame``.
         """
         with self._cond:
+            self._consumer += 1
             self._queue.clear()
             self._queue_on = True
-        return self._drain_queue()
+            return self._drain_queue(self._consumer)
 
-    def _drain_queue(self) -> Iterator[ForceFrame]:
+    def _drain_queue(self, consumer: int) -> Iterator[ForceFrame]:
         try:
             while True:
                 with self._cond:
-                    while not self._queue:
+                    while self._consumer == consumer and not self._queue:
                         if self._closed:
                             return
                         stale_at = self._check_stream()
                         self._cond.wait(stale_at - time.monotonic())
+                    if self._consumer != consumer:
+                        return
                     frame = self._queue.popleft()
                 yield frame
         finally:
             with self._cond:
-                self._queue_on = False
-                self._queue.clear()
+                if self._consumer == consumer:  # a newer iterator keeps its queue
+                    self._queue_on = False
+                    self._queue.clear()
 
     def _check_stream(self) -> float:
         """Raise if the reader failed or the stream is stale; else the time it turns stale."""
@@ -189,18 +198,32 @@ class FTS3:
     # -- tare -----------------------------------------------------------------------------
 
     def tare(self, n_frames: int = 25) -> FloatArray:
-        """Software tare: average the next ``n_frames`` raw frames and subtract that from now on."""
+        """Software tare: average the next ``n_frames`` raw frames and subtract that from then on.
+
+        Only frames that arrive after the call count, as read before any earlier tare, and
+        that earlier tare stays applied until the new one is ready, so consumers never see
+        untared readings; ``wait_frame`` then waits for a frame with the new tare. Raises
+        StaleStreamError (or FTS3Error) like ``wait_frame``.
+        """
         if n_frames < 1:
             raise ValueError(f"n_frames must be >= 1, got {n_frames}")
         with self._cond:
-            self._tare = None
-        timeout = max(self.stale_after_s, 2 * self._period_s)
-        offsets = tare_offsets([self.wait_frame(timeout) for _ in range(n_frames)])
-        with self._cond:
-            self._tare = offsets
-        return offsets
+            if self._tare_frames is not None:
+                raise FTS3Error("a software tare is already running")
+            collected: list[ForceFrame] = []
+            self._tare_frames = collected
+            try:
+                while len(collected) < n_frames:
+                    stale_at = self._check_stream()
+                    self._cond.wait(stale_at - time.monotonic())
+            finally:
+                self._tare_frames = None
+            self._tare = tare_offsets(collected[:n_frames])
+            self._waited = self._count
+            return self._tare.copy()
 
     def clear_tare(self) -> None:
+        """Stop subtracting the software tare (frames are then as the board sends them)."""
         with self._cond:
             self._tare = None
 
@@ -221,6 +244,7 @@ class FTS3:
         self._command(encode_command(CommandName.ENABLE_TIME))
 
     def disable_time(self) -> None:
+        """Board timestamps off (frames then carry ``board_time_s=None``)."""
         self._command(encode_command(CommandName.DISABLE_TIME))
 
     def set_epoch(self, epoch_s: float) -> None:
@@ -232,6 +256,7 @@ class FTS3:
         self._command(encode_command(CommandName.PAUSE_DATA))
 
     def resume(self) -> None:
+        """Restart the stream after ``pause``."""
         self._command(encode_command(CommandName.RESUME))
 
     def get_version(self) -> str:
@@ -270,6 +295,7 @@ class FTS3:
 
     @property
     def stats(self) -> FTS3Stats:
+        """A consistent snapshot of the counters, the measured rate and the staleness."""
         with self._cond:
             now = time.monotonic()
             last = self._opened_at if self._latest is None else self._latest.host_time_s
@@ -329,6 +355,8 @@ class FTS3:
             self._cond.notify_all()
 
     def _accept(self, frame: ForceFrame) -> None:
+        if self._tare_frames is not None:
+            self._tare_frames.append(frame)
         if self._tare is not None:
             frame = apply_tare(frame, self._tare)
         previous = self._latest

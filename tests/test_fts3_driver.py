@@ -153,6 +153,71 @@ def test_software_tare_subtracts_the_mean_of_n_frames() -> None:
         assert np.abs(board_tared.forces_n).max() < 0.05
 
 
+def tare_while_emitting(board: VirtualFTS3Board, sensors: FTS3, n_frames: int) -> np.ndarray:
+    """Run a software tare on a thread while the manual board emits, until it is done."""
+    result: list[np.ndarray] = []
+    worker = threading.Thread(target=lambda: result.append(sensors.tare(n_frames)))
+    worker.start()
+    while worker.is_alive():
+        board.emit()
+        worker.join(0.01)
+    assert result, "the tare raised"
+    return result[0]
+
+
+def settle(board: VirtualFTS3Board, sensors: FTS3) -> None:
+    """Wait until the driver has taken in every line the board sent."""
+    deadline = time.monotonic() + 2.0
+    while sensors.stats.frames < board.frames_sent and time.monotonic() < deadline:
+        time.sleep(0.002)
+    assert sensors.stats.frames == board.frames_sent
+
+
+def test_a_new_software_tare_uses_raw_frames_only_and_keeps_the_old_one_meanwhile(
+    manual: tuple[VirtualFTS3Board, FTS3],
+) -> None:
+    board, sensors = manual
+    board.set_force_source(np.full((5, 3), 0.4))
+    np.testing.assert_allclose(tare_while_emitting(board, sensors, 3), 0.4)
+    stream = sensors.frames()
+    board.emit()
+    np.testing.assert_allclose(next(stream).forces_n, 0.0, atol=1e-12)  # tared, not yet waited
+    board.set_force_source(np.full((5, 3), 0.7))  # the load changes, then a new tare
+    np.testing.assert_allclose(tare_while_emitting(board, sensors, 2), 0.7, atol=1e-12)
+    board.emit()
+    settle(board, sensors)
+    *during, after = [next(stream) for _ in range(sensors.stats.frames - 4)]
+    assert during  # frames kept flowing while the tare collected
+    for frame in during:
+        np.testing.assert_allclose(frame.forces_n, 0.3, atol=1e-12)  # the old tare still held
+    np.testing.assert_allclose(after.forces_n, 0.0, atol=1e-12)
+
+
+def test_a_second_frames_iterator_takes_over_and_keeps_its_queue(
+    manual: tuple[VirtualFTS3Board, FTS3],
+) -> None:
+    board, sensors = manual
+    first = sensors.frames()
+    board.emit(ramp(0))
+    np.testing.assert_allclose(next(first).forces_n, ramp(0), atol=1e-12)
+    second = sensors.frames()
+    board.emit(ramp(1))
+    assert next(first, None) is None  # superseded: it ends instead of stealing frames
+    first.close()
+    board.emit(ramp(2))
+    for k in (1, 2):
+        np.testing.assert_allclose(next(second).forces_n, ramp(k), atol=1e-12)
+
+
+def test_bad_timeouts_and_settings_are_refused(manual: tuple[VirtualFTS3Board, FTS3]) -> None:
+    _, sensors = manual
+    for timeout in (-1.0, float("nan")):
+        with pytest.raises(ValueError, match="timeout"):
+            sensors.wait_frame(timeout)
+    with pytest.raises(ValueError):
+        FTS3(serial.serial_for_url("loop://"), stale_after_s=float("nan"))
+
+
 def test_stalled_stream_is_detected_and_the_gap_counted() -> None:
     with VirtualFTS3Board() as board, FTS3(board.path, stale_after_s=0.1) as sensors:
         sensors.enable_time()
