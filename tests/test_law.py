@@ -22,6 +22,7 @@ from controller import (
     step,
 )
 
+# Every property runs with deadline=None: example timing varies on a shared CI machine.
 PARAMS = ControllerParams()
 LOW, HIGH = PARAMS.size_range_m
 GRAVITY = np.array([0.0, 0.0, -1.0])
@@ -78,6 +79,7 @@ def _clamp(size: float) -> float:
     return min(max(size, LOW), HIGH)
 
 
+@settings(deadline=None)
 @given(states(Mode.GRASP), observations())
 def test_grasp_moves_the_size_by_the_stated_amount(
     state: ControllerState, obs: Observation
@@ -98,6 +100,7 @@ def test_grasp_moves_the_size_by_the_stated_amount(
     assert new.grasp_size_m == cmd.grasp_size_m
 
 
+@settings(deadline=None)
 @given(states(Mode.GRASP), observations(), st.floats(0.05, 0.95))
 def test_inside_the_band_the_size_does_not_change(
     state: ControllerState, obs: Observation, where: float
@@ -112,7 +115,7 @@ def test_inside_the_band_the_size_does_not_change(
     assert cmd.grasp_size_m == state.grasp_size_m
 
 
-@settings(max_examples=30)
+@settings(max_examples=30, deadline=None)
 @given(states(), st.lists(st.tuples(observations(), st.sampled_from(list(Request))),
                           max_size=25))
 def test_the_size_never_leaves_its_limits(
@@ -125,7 +128,7 @@ def test_the_size_never_leaves_its_limits(
         assert cmd.grasp_size_m == state.grasp_size_m
 
 
-@settings(max_examples=30)
+@settings(max_examples=30, deadline=None)
 @given(states(Mode.RELEASE), st.lists(observations(), min_size=1, max_size=20))
 def test_release_never_decreases_the_size(
     state: ControllerState, run: list[Observation]
@@ -158,7 +161,7 @@ def loads(draw: st.DrawFn, upward: bool) -> Observation:
     return Observation(normal, pad_loads, pads, hand, 0.02)
 
 
-@settings(max_examples=30)
+@settings(max_examples=30, deadline=None)
 @given(states(Mode.GRASP), st.lists(loads(upward=False), min_size=1, max_size=20))
 def test_a_load_along_gravity_never_releases(
     state: ControllerState, run: list[Observation]
@@ -170,7 +173,7 @@ def test_a_load_along_gravity_never_releases(
         assert cmd.support_count == 0
 
 
-@settings(max_examples=30)
+@settings(max_examples=30, deadline=None)
 @given(states(Mode.GRASP), st.data())
 def test_a_sustained_upward_push_releases_within_the_debounce_count(
     state: ControllerState, data: st.DataObject
@@ -188,7 +191,7 @@ def test_a_sustained_upward_push_releases_within_the_debounce_count(
     assert modes == [Mode.GRASP] * (PARAMS.support_debounce - 1) + [Mode.RELEASE]
 
 
-@settings(max_examples=30)
+@settings(max_examples=30, deadline=None)
 @given(states(Mode.GRASP), st.lists(loads(upward=True), min_size=1, max_size=6),
        loads(upward=False))
 def test_one_gravity_frame_resets_the_debounce(
@@ -213,6 +216,7 @@ def test_a_weak_upward_push_below_the_minimum_never_releases() -> None:
     assert cmd.angle_to_gravity_rad == pytest.approx(math.pi)
 
 
+@settings(deadline=None)
 @given(states(), observations(), st.sampled_from(list(Request)))
 def test_identical_inputs_give_identical_outputs(
     state: ControllerState, posed: Observation, request: Request
@@ -234,6 +238,7 @@ BAD_VALUES = st.sampled_from([(math.nan, Hold.MISSING), (math.inf, Hold.NON_FINI
                               (-PARAMS.max_force_n * 1.01, Hold.OUT_OF_RANGE)])
 
 
+@settings(deadline=None)
 @given(states(), observations(), BAD_VALUES, st.integers(0, 2), st.booleans(),
        st.sampled_from(list(Request)))
 def test_a_bad_reading_holds_everything(
@@ -253,6 +258,7 @@ def test_a_bad_reading_holds_everything(
     assert (cmd.grasp_size_m, cmd.mode) == (state.grasp_size_m, state.mode)
 
 
+@settings(deadline=None)
 @given(states(), observations(),
        st.one_of(st.floats(PARAMS.stale_after_s, 1e6, exclude_min=True),
                  st.floats(max_value=-1e-9), st.just(math.nan), st.just(math.inf)))
@@ -265,6 +271,7 @@ def test_a_stale_frame_holds_everything(
     assert cmd.grasp_size_m == state.grasp_size_m
 
 
+@settings(deadline=None)
 @given(states(), observations(), st.sampled_from([math.nan, math.inf]), st.booleans(),
        st.integers(0, 2), st.integers(0, 2), st.integers(0, 2))
 def test_a_bad_pose_holds_everything(
@@ -282,6 +289,7 @@ def test_a_bad_pose_holds_everything(
     assert new is state and cmd.hold is Hold.BAD_POSE
 
 
+@settings(deadline=None)
 @given(states(Mode.GRASP), observations())
 def test_an_absent_inactive_finger_is_ignored(state: ControllerState, obs: Observation) -> None:
     normal, tangential = obs.normal_n.copy(), obs.tangential_n.copy()

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
@@ -22,6 +22,7 @@ def test_defaults_are_the_papers_values() -> None:
     assert p.size_range_m == DEFAULT_SIZE_LIMITS_M == (0.02, 0.13)
 
 
+@settings(deadline=None)
 @given(
     gain=st.floats(0.0, 10.0), band=st.floats(0.0, 5.0), k=st.floats(1e-6, 0.1),
     alpha=st.floats(0.01, 1.0), debounce=st.integers(1, 50),
