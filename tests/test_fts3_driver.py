@@ -202,8 +202,7 @@ def test_a_second_frames_iterator_takes_over_and_keeps_its_queue(
     np.testing.assert_allclose(next(first).forces_n, ramp(0), atol=1e-12)
     second = sensors.frames()
     board.emit(ramp(1))
-    assert next(first, None) is None  # superseded: it ends instead of stealing frames
-    first.close()
+    assert next(first, None) is None  # superseded: it ends (and cleans up) without stealing
     board.emit(ramp(2))
     for k in (1, 2):
         np.testing.assert_allclose(next(second).forces_n, ramp(k), atol=1e-12)
