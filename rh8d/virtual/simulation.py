@@ -26,7 +26,8 @@ sensor line with the pad forces at that instant. Then it paces:
 The bus replies at the wire speed only at ``speed <= 1`` (``bus_paced`` overrides), since
 wire pacing at 1 Mbaud would cap a fast simulation. Pose accessors (:meth:`object_pose`,
 :meth:`flange_pose`, :meth:`hand_orientation`) take the simulation's lock, so an arm-pose
-source for the controller can call them from its own thread.
+source for the controller can call them from its own thread. Change the world (flange
+poses, the person, added mass) from a frame callback, or while holding ``sim.lock``.
 """
 
 from __future__ import annotations

@@ -389,10 +389,20 @@ class World:
         self._arm_vadr = int(m.jnt_dofadr[arm])
         self._obj_qadr = int(m.jnt_qposadr[obj])
         self._obj_vadr = int(m.jnt_dofadr[obj])
+        # (joint, the proximal joint it follows, coefficient); the little finger follows ring.
+        self._coupled: list[tuple[int, int, float]] = []
+        for finger in desc.FINGERS:
+            coupling = desc.THUMB_COUPLING if finger == "thumb" else desc.FINGER_COUPLING
+            leader = self._qpos_adr(f"{'ring' if finger == 'little' else finger}_proximal")
+            for part, coef in zip(("proximal", "medial", "distal"), coupling, strict=True):
+                self._coupled.append((self._qpos_adr(f"{finger}_{part}"), leader, coef))
         self._push = np.zeros(3)
         self._hold: tuple[FloatArray, float] | None = None
         self._ramp: tuple[FloatArray, FloatArray, int, int] | None = None
         mujoco.mj_forward(m, self.data)
+
+    def _qpos_adr(self, joint: str) -> int:
+        return int(self.model.jnt_qposadr[self.model.joint(joint).id])
 
     def reset(
         self,
@@ -432,19 +442,14 @@ class World:
         d.qpos[self._arm_qadr + 3:self._arm_qadr + 7] = d.mocap_quat[self._mocap]
         q = np.zeros(8) if q8 is None else _as_array(q8, (8,), "q8")
         self.set_actuator_targets(q)
-        self._set_hand_joints(np.clip(q, self._ctrl_lo, self._ctrl_hi))
+        self._set_hand_joints(d, np.clip(q, self._ctrl_lo, self._ctrl_hi))
         mujoco.mj_forward(self.model, d)
 
-    def _set_hand_joints(self, q8: FloatArray) -> None:
-        """Put the hand's joints at a posture, coupled phalanges included."""
-        m, d = self.model, self.data
+    def _set_hand_joints(self, d: mujoco.MjData, q8: FloatArray) -> None:
+        """Put the hand's joints in ``d`` at a posture, coupled phalanges included."""
         d.qpos[self._qadr] = q8
-        for finger in desc.FINGERS:
-            coupling = desc.THUMB_COUPLING if finger == "thumb" else desc.FINGER_COUPLING
-            leader = "ring" if finger == "little" else finger
-            angle = d.qpos[m.jnt_qposadr[m.joint(f"{leader}_proximal").id]]
-            for part, coef in zip(("proximal", "medial", "distal"), coupling, strict=True):
-                d.qpos[m.jnt_qposadr[m.joint(f"{finger}_{part}").id]] = coef * angle
+        for adr, leader, coef in self._coupled:
+            d.qpos[adr] = coef * d.qpos[leader]
 
     # -- stepping and commands --------------------------------------------------------------
 
@@ -559,23 +564,20 @@ class World:
                       ) -> tuple[FloatArray, FloatArray]:
         """Pad frames of the model at a posture, relative to the hand base (or the world).
 
-        Computed on a scratch copy; the running simulation is untouched. This is how an arm
-        script finds the flange pose that puts the pads around an object.
+        Computed on a copy; the running simulation is untouched. This is how an arm script
+        finds the flange pose that puts the pads around an object.
         """
         q = np.clip(_as_array(q8, (8,), "q8"), self._ctrl_lo, self._ctrl_hi)
-        live = self.data
-        self._scratch.qpos[:] = live.qpos
-        self._scratch.mocap_pos[:] = live.mocap_pos
-        self._scratch.mocap_quat[:] = live.mocap_quat
-        self.data = self._scratch
-        try:
-            self._set_hand_joints(q)
-            mujoco.mj_kinematics(self.model, self._scratch)
-            pos, rot = self.pad_frames()
-            base_pos = np.array(self._scratch.xpos[self._base_body])
-            base_rot = np.array(self._scratch.xmat[self._base_body]).reshape(3, 3)
-        finally:
-            self.data = live
+        d = mujoco.MjData(self.model)  # its own data: safe beside a stepping thread
+        d.qpos[:] = self.data.qpos
+        d.mocap_pos[:] = self.data.mocap_pos
+        d.mocap_quat[:] = self.data.mocap_quat
+        self._set_hand_joints(d, q)
+        mujoco.mj_kinematics(self.model, d)
+        pos = np.array(d.site_xpos[self._pad_sites])
+        rot = np.array(d.site_xmat[self._pad_sites]).reshape(5, 3, 3)
+        base_pos = np.array(d.xpos[self._base_body])
+        base_rot = np.array(d.xmat[self._base_body]).reshape(3, 3)
         if frame == "world":
             return pos, rot
         if frame != "base":
