@@ -66,6 +66,7 @@ class LineSplitter:
         return len(self._buffer)
 
     def feed(self, data: bytes) -> list[bytes | Rejected]:
+        """The lines ``data`` completes (without terminators), and OVERLONG rejects, in order."""
         out: list[bytes | Rejected] = []
         buffer = self._buffer
         buffer += data
@@ -138,9 +139,11 @@ class FrameParser:
         self._lines = LineSplitter(max_line_bytes)
 
     def pending(self) -> int:
+        """Bytes of an unfinished line held for the next ``feed``."""
         return self._lines.pending()
 
     def feed(self, data: bytes, host_time_s: float = 0.0) -> list[Event]:
+        """Every event the lines completed by ``data`` make, in stream order; never raises."""
         events: list[Event] = []
         for line in self._lines.feed(data):
             if isinstance(line, Rejected):
@@ -223,14 +226,20 @@ def encode_command(name: CommandName, *args: int, terminator: bytes = b"\n") -> 
     return ",".join([command.name.value, *map(str, command.args)]).encode("ascii") + terminator
 
 
+def _milliseconds(seconds: float, what: str) -> int:
+    if not math.isfinite(seconds):
+        raise ValueError(f"{what} must be a finite number of seconds, got {seconds}")
+    return round(seconds * 1000.0)
+
+
 def encode_set_period(period_s: float) -> bytes:
     """``setperiod`` from seconds (the wire wants whole milliseconds, at least 20)."""
-    return encode_command(CommandName.SET_PERIOD, round(period_s * 1000.0))
+    return encode_command(CommandName.SET_PERIOD, _milliseconds(period_s, "period"))
 
 
 def encode_set_epoch(epoch_s: float) -> bytes:
     """``setepoch,S,MS``: the board clock then reads ``epoch_s`` now."""
-    sec, ms = divmod(round(epoch_s * 1000.0), 1000)
+    sec, ms = divmod(_milliseconds(epoch_s, "epoch"), 1000)
     return encode_command(CommandName.SET_EPOCH, sec, ms)
 
 

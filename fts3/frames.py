@@ -7,6 +7,7 @@ read-only so a frozen frame really is immutable, and NaN marks an absent axis.
 
 from __future__ import annotations
 
+import operator
 import time
 from dataclasses import dataclass, field
 from enum import Enum, StrEnum
@@ -90,6 +91,7 @@ class Reply:
 
     @property
     def ok(self) -> bool:
+        """The board accepted the command (``#OK``); anything else is a refusal."""
         return self.text.startswith("#OK")
 
 
@@ -153,6 +155,10 @@ class Command:
     args: tuple[int, ...] = field(default=())
 
     def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "args", tuple(operator.index(arg) for arg in self.args))
+        except TypeError:
+            raise ValueError(f"{self.name} takes whole numbers, got {self.args}") from None
         arity = COMMAND_ARITY[self.name]
         if len(self.args) != arity:
             raise ValueError(f"{self.name} takes {arity} argument(s), got {len(self.args)}")

@@ -291,6 +291,17 @@ def test_command_encoder_refuses_bad_arguments(name: CommandName, args: tuple[in
         encode_command(name, *args)
 
 
+def test_commands_take_whole_numbers_and_finite_times_only() -> None:
+    assert encode_command(CommandName.SET_PERIOD, np.int64(25)) == b"setperiod,25\n"  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="whole numbers"):
+        encode_command(CommandName.SET_PERIOD, 25.5)  # type: ignore[arg-type]
+    for seconds in (math.inf, -math.inf, math.nan):
+        with pytest.raises(ValueError, match="finite"):
+            encode_set_period(seconds)
+        with pytest.raises(ValueError, match="finite"):
+            encode_set_epoch(seconds)
+
+
 @st.composite
 def commands(draw: st.DrawFn) -> Command:
     name = draw(st.sampled_from(list(CommandName)))
