@@ -151,6 +151,7 @@ class VirtualFTS3Board:
             self._source = function
 
     def inject(self, fault: Fault) -> None:
+        """Apply ``fault`` from the next line on (counts add up; a stall restarts)."""
         with self._lock:
             if isinstance(fault, TornLines):
                 self._torn += fault.count
@@ -170,6 +171,7 @@ class VirtualFTS3Board:
                 self._stall_until_s = self._uptime_s() + duration
 
     def clear_faults(self) -> None:
+        """End every injected fault; garbage not yet sent is discarded."""
         with self._lock:
             self._torn = 0
             self._dropped = 0
@@ -181,18 +183,22 @@ class VirtualFTS3Board:
 
     @property
     def period_s(self) -> float:
+        """The streaming period now (``setperiod`` changes it)."""
         return self._period_s
 
     @property
     def timestamps(self) -> bool:
+        """Whether lines carry the board time (``enabletime``)."""
         return self._timestamps
 
     @property
     def paused(self) -> bool:
+        """Whether ``pausedata`` stopped the stream."""
         return self._paused
 
     @property
     def tare_n(self) -> FloatArray:
+        """The offsets the last ``calibrate`` subtracts (5, 3), newtons."""
         with self._lock:
             return self._tare.copy()
 
