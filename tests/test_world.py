@@ -431,6 +431,15 @@ def test_frame_callbacks_see_sim_time_and_their_errors_stop_the_thread() -> None
         assert sim.time == pytest.approx(0.16, abs=0.021)
 
 
+def test_run_until_stops_at_the_condition_or_the_time_limit() -> None:
+    with Simulation("cotton_ball", speed=math.inf) as sim:
+        assert sim.run_until(lambda: sim.time >= 0.1 - 1e-9, max_s=1.0)
+        assert sim.time == pytest.approx(0.1)
+        assert not sim.run_until(lambda: False, max_s=0.06)
+        assert sim.time == pytest.approx(0.16)
+        assert sim.stats.frames == 8
+
+
 @pytest.mark.parametrize(
     "kwargs", [{"speed": 0.0}, {"lockstep_timeout_s": -1.0}, {"sensor_noise_n": math.nan},
                {"servo_update_s": 0.0}])

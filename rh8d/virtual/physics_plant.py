@@ -55,7 +55,6 @@ class PhysicsPlant:
     def sync(self) -> None:
         """Take the world's posture as the servos' setpoints (after a world reset)."""
         self._setpoint = self.world.actuator_positions()
-        self._effort = np.full(len(ACTUATORS), np.nan)
         self._readings = self._read(0.0)
 
     def command(self, index: int, command: ServoCommand) -> None:
@@ -75,9 +74,9 @@ class PhysicsPlant:
             top = min(cmd.speed_raw * self._speed_unit_ticks_s or math.inf, NO_LOAD_SPEED_TICKS_S)
             reach = top * abs(self._rad_per_tick[i]) * dt
             self._setpoint[i] += float(np.clip(goal - self._setpoint[i], -reach, reach))
-        if not np.array_equal(effort, self._effort):
-            self.world.set_effort_fractions(effort)
-            self._effort = effort
+        if not np.array_equal(effort * self.world.stall_torques(),
+                              self.world.actuator_force_limits()):
+            self.world.set_effort_fractions(effort)  # only on a change: it is not free
         self.world.set_actuator_targets(self._setpoint, ramp_s=dt)
         self._readings = self._read(dt)
 
