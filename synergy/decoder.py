@@ -183,13 +183,11 @@ class PostureDecoder:
 
     def _latents(self, latents: ArrayLike, n: int) -> NDArray[np.float32]:
         z = np.asarray(latents, dtype=np.float64)
-        if z.size != n * self.latent_dim:
-            raise ValueError(f"latent must hold {n} x {self.latent_dim} values, got shape "
-                             f"{z.shape}")
+        if z.shape != (n, self.latent_dim):  # a transposed (2, N) would scramble silently
+            raise ValueError(f"latents must have shape ({n}, {self.latent_dim}), got {z.shape}")
         if not np.all(np.isfinite(z)):
             raise ValueError("latent must be finite")
-        return np.clip(z.reshape(n, self.latent_dim), -LATENT_LIMIT, LATENT_LIMIT).astype(
-            np.float32)
+        return np.clip(z, -LATENT_LIMIT, LATENT_LIMIT).astype(np.float32)
 
 
 def _check_metadata(

@@ -113,6 +113,10 @@ def test_bad_requests_raise_value_errors() -> None:
         DECODER.decode_batch(["tripod"], [0.05, 0.06])
     with pytest.raises(ValueError, match="indices"):
         DECODER.decode_batch([3], [0.05])
+    with pytest.raises(ValueError, match=r"latents must have shape \(2, 2\)"):
+        DECODER.decode_batch(["tripod", "pinch"], [0.05, 0.06], np.zeros((2, 2)).T.ravel())
+    with pytest.raises(ValueError, match=r"latents must have shape \(3, 2\)"):
+        DECODER.decode_batch(["tripod"] * 3, [0.05] * 3, np.zeros((2, 3)))  # transposed
 
 
 def _shipped_with(path: Path, **props: str) -> Path:
