@@ -7,8 +7,8 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from synergy.dataset import DatasetError, GraspSet
-from synergy.decoder import ModelError, PostureDecoder
+from synergy.dataset import GraspSet
+from synergy.decoder import PostureDecoder
 from synergy.evaluate import evaluate, format_table, save_plots
 from synergy.grasps import generate
 
@@ -99,7 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         result: int = args.handler(args)
-    except (DatasetError, ModelError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError) as exc:  # DatasetError, ModelError, bad settings
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return result

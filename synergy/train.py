@@ -11,6 +11,7 @@ Training runs on one thread so that the same seed gives the same weights on any 
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -44,6 +45,24 @@ class TrainConfig:
     #: ``coverage`` quantiles, intersected over types, rounded inward to a millimetre).
     size_range_m: tuple[float, float] | None = None
     coverage: float = 0.02
+
+    def __post_init__(self) -> None:
+        """Refuse settings that cannot train, before minutes are spent on them."""
+        counts = {"epochs": self.epochs, "batch_size": self.batch_size,
+                  "hidden": self.hidden, "latent": self.latent}
+        for name, value in counts.items():
+            if value < 1:
+                raise ValueError(f"{name} must be at least 1, got {value}")
+        if not (self.learning_rate > 0 and self.kl_weight >= 0):
+            raise ValueError(f"learning_rate must be > 0 and kl_weight >= 0, got "
+                             f"{self.learning_rate} and {self.kl_weight}")
+        if not (0 < self.holdout < 1 and 0 <= self.coverage < 0.5):
+            raise ValueError(f"holdout must be in (0, 1) and coverage in [0, 0.5), got "
+                             f"{self.holdout} and {self.coverage}")
+        if self.size_range_m is not None:
+            lo, hi = self.size_range_m
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+                raise ValueError(f"size_range_m {lo}..{hi} must be 0 < low < high, metres")
 
 
 @dataclass(frozen=True)
@@ -166,6 +185,12 @@ def _train(
     n_hold = round(n * config.holdout)
     if not 0 < n_hold < n:
         raise ValueError(f"holdout {config.holdout} leaves no training or no held-out rows")
+    lo, hi = config.size_range_m or size_range(data, config.coverage)
+    if lo < data.size_m.min() or hi > data.size_m.max():
+        raise ValueError(
+            f"size range {lo}..{hi} m reaches beyond the data's sizes "
+            f"{data.size_m.min():.4f}..{data.size_m.max():.4f} m (sizes are metres)"
+        )
     order = np.random.default_rng(config.seed).permutation(n)
     hold, fit = order[:n_hold], order[n_hold:]
 
@@ -210,7 +235,6 @@ def _train(
         mu, _ = model.encode(x[hold], c[hold])
         recon_rad = model.decode(mu, c[hold]).numpy() * x_std + x_mean
     rms = float(np.sqrt(np.mean((recon_rad - data.postures[hold]) ** 2)))
-    lo, hi = config.size_range_m or size_range(data, config.coverage)
     inside = hold[(data.size_m[hold] >= lo) & (data.size_m[hold] <= hi)]
     q = _forward(weights, np.zeros((inside.size, config.latent)), onehot[inside],
                  data.size_m[inside])

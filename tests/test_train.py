@@ -85,6 +85,16 @@ def test_the_progress_bar_draws_every_epoch_and_ends_the_line() -> None:
 def test_bad_settings_raise() -> None:
     with pytest.raises(ValueError, match="holdout"):
         train(SMALL, replace(QUICK, holdout=0.0), progress=None)
+    with pytest.raises(ValueError, match="holdout"):
+        train(GraspSet(SMALL.postures[:3], SMALL.grasp_type[:3], SMALL.size_m[:3]),
+              replace(QUICK, holdout=0.1), progress=None)  # rounds to no held-out row
+    for changes in ({"epochs": 0}, {"batch_size": 0}, {"learning_rate": float("nan")},
+                    {"kl_weight": -1.0}, {"coverage": 0.5}, {"size_range_m": (0.1, 0.03)},
+                    {"size_range_m": (0.0, 0.1)}, {"size_range_m": (0.03, float("inf"))}):
+        with pytest.raises(ValueError):
+            replace(QUICK, **changes)
+    with pytest.raises(ValueError, match="sizes are metres"):
+        train(SMALL, replace(QUICK, size_range_m=(30.0, 100.0)), progress=None)
 
 
 def test_the_cli_generates_trains_and_evaluates(
@@ -103,3 +113,7 @@ def test_the_cli_generates_trains_and_evaluates(
     (tmp_path / "bad.npz").write_bytes(b"nonsense")
     assert main(["train", str(tmp_path / "bad.npz"), "--out", str(model)]) == 2
     assert "not a readable .npz" in capsys.readouterr().err
+    millimetres = ["--size-range", "30", "100"]
+    assert main(["train", str(data), "--out", str(tmp_path / "mm.onnx"), *millimetres]) == 2
+    assert "sizes are metres" in capsys.readouterr().err
+    assert not (tmp_path / "mm.onnx").exists()
