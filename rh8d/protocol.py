@@ -87,6 +87,8 @@ class ProtocolError(ValueError):
 
 
 class Instruction(IntEnum):
+    """Protocol 2.0 instruction bytes (STATUS is the devices' reply)."""
+
     PING = 0x01
     READ = 0x02
     WRITE = 0x03
@@ -126,6 +128,8 @@ class StatusError(IntEnum):
 
 
 class RejectReason(Enum):
+    """Why the decoder dropped bytes instead of yielding a packet."""
+
     BAD_CRC = "bad CRC"
     BAD_LENGTH = "bad length"
     GARBAGE = "garbage"
@@ -147,6 +151,7 @@ class StatusPacket:
 
     @property
     def status_error(self) -> StatusError | None:
+        """The ERR byte's error code, or None when the instruction succeeded."""
         code = self.error & 0x7F
         return StatusError(code) if code else None
 
@@ -258,14 +263,17 @@ def encode_status(id: int, error: int, params: bytes = b"") -> bytes:
 
 
 def encode_ping(id: int) -> bytes:
+    """PING: the device replies with its model number and firmware version."""
     return encode_instruction(id, Instruction.PING)
 
 
 def encode_read(id: int, address: int, length: int) -> bytes:
+    """READ ``length`` bytes from ``address``."""
     return encode_instruction(id, Instruction.READ, _address_length(address, length))
 
 
 def encode_write(id: int, address: int, data: bytes) -> bytes:
+    """WRITE ``data`` from ``address`` in one packet (multi-byte registers need that)."""
     return encode_instruction(id, Instruction.WRITE, _address_data(address, data))
 
 
@@ -275,10 +283,12 @@ def encode_reg_write(id: int, address: int, data: bytes) -> bytes:
 
 
 def encode_action(id: int) -> bytes:
+    """ACTION: apply the writes registered with REG_WRITE."""
     return encode_instruction(id, Instruction.ACTION)
 
 
 def encode_reboot(id: int) -> bytes:
+    """REBOOT the device."""
     return encode_instruction(id, Instruction.REBOOT)
 
 
