@@ -53,6 +53,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Show (and record) forces until ``--duration`` or Ctrl-C; 1 with a message on error."""
     try:
         settings = DEFAULT_SETTINGS if args.settings is None else SensorSettings.load(args.settings)
         port = args.port or find_fts3_port()

@@ -59,6 +59,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``synergy`` argument parser with its three subcommands."""
     parser = argparse.ArgumentParser(prog="synergy", description="RH8D grasp synergies: "
                                      "grasp data, cVAE training and decoder evaluation.")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -96,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one subcommand; errors in the user's files or settings exit with 2."""
     args = build_parser().parse_args(argv)
     try:
         result: int = args.handler(args)

@@ -34,14 +34,17 @@ class TypeEvaluation:
 
     @property
     def errors_m(self) -> FloatArray:
+        """Achieved minus requested size at each sweep point, metres."""
         return self.achieved_m - self.requested_m
 
     @property
     def mean_abs_error_m(self) -> float:
+        """Mean absolute size error over the sweep, metres."""
         return float(np.mean(np.abs(self.errors_m)))
 
     @property
     def max_abs_error_m(self) -> float:
+        """Worst absolute size error over the sweep, metres."""
         return float(np.max(np.abs(self.errors_m)))
 
     @property
@@ -63,6 +66,7 @@ class TypeEvaluation:
 
     @property
     def meets_targets(self) -> bool:
+        """The issue's quality targets: mean and worst size error, and monotonic sizes."""
         return (self.mean_abs_error_m <= MEAN_ERROR_TARGET_M
                 and self.max_abs_error_m <= MAX_ERROR_TARGET_M and self.monotonic)
 

@@ -79,6 +79,7 @@ class TrainReport:
     seconds: float
 
     def text(self) -> str:
+        """The one-paragraph report ``synergy train`` prints."""
         return (
             f"trained {self.epochs} epochs on {self.train_rows} rows in {self.seconds:.1f} s; "
             f"held out {self.holdout_rows}: reconstruction RMS {self.holdout_rms_rad:.4f} rad, "
@@ -140,6 +141,7 @@ class ProgressBar:
         self.total, self.width, self.stream = total, width, stream
 
     def update(self, done: int, note: str = "") -> None:
+        """Redraw with ``done`` of ``total`` steps; ends the line at the last one."""
         if self.stream is None:
             return
         filled = self.width * done // self.total
