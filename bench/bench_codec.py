@@ -58,6 +58,9 @@ def main() -> None:
         ACTUATOR_GOAL_BLOCK.address, ACTUATOR_GOAL_BLOCK.length, goals
     )
     decoder = protocol.Decoder()
+    expected = [protocol.StatusPacket(id, 0, data) for id, data in states.items()]
+    if decoder.feed(reply_bytes) != expected:
+        raise RuntimeError("the benchmark replies do not decode to the packets sent")
 
     def encode_replies() -> int:
         for id, data in states.items():

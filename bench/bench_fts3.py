@@ -75,7 +75,7 @@ def latencies(samples: int) -> tuple[list[float], list[float]]:
 
 
 def spread(values: list[float], scale: float, unit: str) -> str:
-    q = statistics.quantiles(values, n=20)
+    q = statistics.quantiles(values, n=20, method="inclusive")  # 7 runs: never past min..max
     return (
         f"median {statistics.median(values) * scale:,.1f} {unit}, "
         f"p5..p95 {q[0] * scale:,.1f}..{q[-1] * scale:,.1f}, "
@@ -96,9 +96,8 @@ def main() -> None:
     print(f"recorded {len(lines)} frames, {len(stream) / len(lines):.0f} bytes a line")
     for name, chunks in (("4 KiB chunks", big), ("one line per feed", lines)):
         rates = [throughput(stream, chunks) for _ in range(args.runs)]
-        print(
-            f"parser, {name}: {spread(rates, 1.0, 'frames/s')}  (x{min(rates) / 50:,.0f} of 50 Hz)"
-        )
+        worst = f"worst run x{min(rates) / 50:,.0f} of 50 Hz"
+        print(f"parser, {name}: {spread(rates, 1.0, 'frames/s')}  ({worst})")
     received, delivered = latencies(args.samples)
     print(f"latency emit -> host stamp: {spread(received, 1e6, 'us')}")
     print(f"latency emit -> wait_frame returns: {spread(delivered, 1e6, 'us')}")
