@@ -100,19 +100,30 @@ def test_grasp_moves_the_size_by_the_stated_amount(
     assert new.grasp_size_m == cmd.grasp_size_m
 
 
+EDGES = st.sampled_from([-1e-3, 0.0, 1e-3, 0.5, 1 - 1e-3, 1.0, 1 + 1e-3])
+
+
 @settings(deadline=None)
-@given(states(Mode.GRASP), observations(), st.floats(0.05, 0.95))
-def test_inside_the_band_the_size_does_not_change(
+@given(states(Mode.GRASP), observations(), st.one_of(EDGES, st.floats(-1.0, 2.0)))
+def test_the_band_edges_decide_the_update(
     state: ControllerState, obs: Observation, where: float
 ) -> None:
+    """The filtered normal force placed ``where`` band widths above f_min (near the edges)."""
     _, _, f_min, f_max = _filtered(state, obs)
     target = f_min + where * (f_max - f_min)
     fn = (target - (1 - PARAMS.alpha_normal) * state.normal_hat_n) / PARAMS.alpha_normal
-    normal = np.full(5, fn)
-    _, cmd = step(state, Observation(normal, obs.tangential_n, obs.pad_rotations,
-                                     obs.hand_orientation, obs.dt_s), PARAMS)
-    assert cmd.f_min_n <= cmd.normal_hat_n <= cmd.f_max_n
-    assert cmd.grasp_size_m == state.grasp_size_m
+    placed = Observation(np.full(5, fn), obs.tangential_n, obs.pad_rotations,
+                         obs.hand_orientation, obs.dt_s)
+    fn_hat = _filtered(state, placed)[0]
+    _, cmd = step(state, placed, PARAMS)
+    if fn_hat < f_min:
+        expected = _clamp(state.grasp_size_m - PARAMS.k_grasp_m_per_n * (f_min - fn_hat))
+    elif fn_hat > f_max:
+        expected = _clamp(state.grasp_size_m + PARAMS.k_grasp_m_per_n * (fn_hat - f_max))
+    else:
+        expected = state.grasp_size_m
+        assert cmd.grasp_size_m == state.grasp_size_m  # exactly: the deadband
+    assert cmd.grasp_size_m == pytest.approx(expected, rel=0, abs=1e-15)
 
 
 @settings(max_examples=30, deadline=None)
