@@ -103,10 +103,15 @@ class GraspSet:
             raise DatasetError(f"{path}: missing arrays {missing}; a grasp set needs {_KEYS}")
         if str(arrays["schema"]) != SCHEMA:
             raise DatasetError(f"{path}: schema is {arrays['schema']!s}, expected {SCHEMA!r}")
-        if int(arrays["version"]) != VERSION:
-            raise DatasetError(f"{path}: version {int(arrays['version'])} is not supported "
+        try:
+            version = int(arrays["version"])
+        except (TypeError, ValueError):
+            bad = arrays["version"]
+            raise DatasetError(f"{path}: version {bad!s} is not one integer") from None
+        if version != VERSION:
+            raise DatasetError(f"{path}: version {version} is not supported "
                                f"(this SDK reads version {VERSION})")
-        names = tuple(str(n) for n in arrays["joint_names"])
+        names = tuple(str(n) for n in np.atleast_1d(arrays["joint_names"]))
         if names != POSTURE_ACTUATORS:
             raise DatasetError(f"{path}: joint_names {names} must be {POSTURE_ACTUATORS}")
         try:
