@@ -402,6 +402,15 @@ def test_board_noise_is_seeded_and_per_axis() -> None:
     np.testing.assert_allclose(stack.mean(axis=(0, 1)), 0.5, atol=0.02)
 
 
+@pytest.mark.parametrize(
+    "settings",
+    [{"period_s": float("nan")}, {"period_s": 0.019}, {"noise_n": -0.1}, {"bias_n": np.inf}],
+)
+def test_board_refuses_bad_settings(settings: dict[str, float]) -> None:
+    with pytest.raises(ValueError):
+        VirtualFTS3Board(**settings)  # type: ignore[arg-type]
+
+
 def test_board_saturates_at_its_range() -> None:
     with VirtualFTS3Board(paced=False, range_n=30.0) as board:
         line = board.emit(np.full((5, 3), -80.0))

@@ -105,12 +105,14 @@ class VirtualFTS3Board:
         version: str = "FTS3 virtual board 1.0",
         terminator: bytes = b"\r\n",
     ) -> None:
-        if period_s < 0.02:
+        if not period_s >= 0.02:  # NaN too: it would stream without pause
             raise ValueError(f"the FTS3 period is at least 0.02 s, got {period_s}")
         format_text_line(version)  # refuse a version text that would not parse back
         self._period_s = period_s
         self._noise = _per_axis(noise_n, "noise_n")
         self._bias = _per_axis(bias_n, "bias_n")
+        if not (np.all(self._noise >= 0) and np.all(np.isfinite(self._noise + self._bias))):
+            raise ValueError("noise_n must be finite and >= 0, bias_n finite (newtons)")
         if not range_n > 0:
             raise ValueError(f"range_n must be positive, got {range_n}")
         self._range_n = range_n
