@@ -75,8 +75,9 @@ def evaluate(
     decoder: PostureDecoder, points: int = 221, prior_draws: int = 8, seed: int = 0
 ) -> list[TypeEvaluation]:
     """Sweep every grasp type of ``decoder`` over its size range."""
-    if points < 3:
-        raise ValueError(f"need at least 3 sweep points, got {points}")
+    if points < 3 or prior_draws < 0:
+        raise ValueError(f"need at least 3 sweep points and >= 0 prior draws, got {points} and "
+                         f"{prior_draws}")
     side: Side = "left" if decoder.side == "left" else "right"
     sizes = np.linspace(*decoder.size_range, points)
     rng = np.random.default_rng(seed)

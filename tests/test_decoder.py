@@ -191,3 +191,11 @@ def test_synergy_evaluate_reports_a_bad_model_file(
     (tmp_path / "m.onnx").write_text("not a model")
     assert main(["evaluate", str(tmp_path / "m.onnx")]) == 2
     assert "not a loadable ONNX model" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["--points", "2"], ["--prior-draws", "-3"]])
+def test_synergy_evaluate_refuses_bad_sweep_settings(
+    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["evaluate", "--out-dir", str(tmp_path), *argv]) == 2
+    assert "need at least 3 sweep points and >= 0 prior draws" in capsys.readouterr().err
