@@ -214,10 +214,9 @@ def format_frame(
 
 def format_text_line(text: str, terminator: bytes = b"\r\n") -> bytes:
     """A reply (``#OK ...``) or notice line; refuses text that would not parse back as one."""
-    data = text.encode("ascii", errors="replace")
-    if not text.strip() or not _printable(data) or "@" in text or not text.isascii():
+    if not (text.isascii() and text.strip() and "@" not in text and _printable(text.encode())):
         raise ValueError(f"not a printable one-line reply or notice without '@': {text!r}")
-    return data + terminator
+    return text.encode("ascii") + terminator
 
 
 def encode_command(name: CommandName, *args: int, terminator: bytes = b"\n") -> bytes:
