@@ -429,24 +429,70 @@ def test_encoders_refuse_bad_input(call: Callable[[], bytes]) -> None:
     assert issubclass(ProtocolError, ValueError)
 
 
-PARSERS_AND_ENCODERS: list[tuple[Callable[[bytes], Any], Callable[[Any], bytes]]] = [
-    (p.parse_read_params, lambda r: p.encode_read(1, *r)),
-    (p.parse_write_params, lambda r: p.encode_write(1, *r)),
-    (p.parse_sync_read_params, lambda r: p.encode_sync_read(r[2], r[0], r[1])),
-    (p.parse_sync_write_params, lambda r: p.encode_sync_write(*r)),
-    (p.parse_bulk_read_params, p.encode_bulk_read),
-    (p.parse_bulk_write_params, p.encode_bulk_write),
-    (p.parse_factory_reset_params, lambda mode: p.encode_factory_reset(1, mode)),
-    (p.parse_clear_params, lambda option: p.encode_clear(1, option)),
+@st.composite
+def sync_write_values(draw: st.DrawFn) -> tuple[int, int, dict[int, bytes]]:
+    length = draw(st.integers(1, 6))
+    block = st.binary(min_size=length, max_size=length)
+    return draw(u16), length, {id: draw(block) for id in draw(id_list)}
+
+
+def unique_items(value: st.SearchStrategy[Any]) -> st.SearchStrategy[list[Any]]:
+    return st.lists(
+        st.tuples(device_id, u16, value), min_size=1, max_size=4, unique_by=lambda i: i[0]
+    )
+
+
+# Each parser, its encoder, and what that encoder takes (so valid parameter blocks are drawn).
+PARSERS_AND_ENCODERS: list[
+    tuple[Callable[[bytes], Any], Callable[[Any], bytes], st.SearchStrategy[Any]]
+] = [
+    (p.parse_read_params, lambda r: p.encode_read(1, *r), st.tuples(u16, length16)),
+    (p.parse_write_params, lambda r: p.encode_write(1, *r), st.tuples(u16, nonempty_payload)),
+    (
+        p.parse_sync_read_params,
+        lambda r: p.encode_sync_read(r[2], r[0], r[1]),
+        st.tuples(u16, length16, id_list),
+    ),
+    (p.parse_sync_write_params, lambda r: p.encode_sync_write(*r), sync_write_values()),
+    (p.parse_bulk_read_params, p.encode_bulk_read, unique_items(length16)),
+    (p.parse_bulk_write_params, p.encode_bulk_write, unique_items(nonempty_payload)),
+    (
+        p.parse_factory_reset_params,
+        lambda mode: p.encode_factory_reset(1, mode),
+        st.sampled_from([0x01, 0x02, 0xFF]),
+    ),
+    (p.parse_clear_params, lambda option: p.encode_clear(1, option), st.integers(0, 255)),
 ]
 
 
-@pytest.mark.parametrize(("parse", "encode"), PARSERS_AND_ENCODERS)
-@given(params=st.lists(st.one_of(st.integers(0, 3), st.integers(0, 255)), max_size=24).map(bytes))
+@st.composite
+def near_valid(draw: st.DrawFn, valid: bytes) -> bytes:
+    """``valid`` as it is, or with one byte changed, cut short or extended."""
+    params = bytearray(valid)
+    edit = draw(st.sampled_from(["none", "change", "cut", "extend"]))
+    if edit == "change":
+        params[draw(st.integers(0, len(params) - 1))] = draw(st.integers(0, 255))
+    elif edit == "cut":
+        del params[draw(st.integers(0, len(params) - 1)) :]
+    elif edit == "extend":
+        params += draw(st.binary(min_size=1, max_size=6))
+    return bytes(params)
+
+
+@pytest.mark.parametrize(("parse", "encode", "values"), PARSERS_AND_ENCODERS)
+@settings(max_examples=50)
+@given(data=st.data())
 def test_param_parsers_accept_exactly_what_encoders_produce(
-    parse: Callable[[bytes], Any], encode: Callable[[Any], bytes], params: bytes
+    parse: Callable[[bytes], Any],
+    encode: Callable[[Any], bytes],
+    values: st.SearchStrategy[Any],
+    data: st.DataObject,
 ) -> None:
-    try:
+    valid = only_packet(encode(data.draw(values))).params
+    assert only_packet(encode(parse(valid))).params == valid
+    noise = st.lists(st.one_of(st.integers(0, 3), st.integers(0, 255)), max_size=24).map(bytes)
+    params = data.draw(st.one_of(near_valid(valid), noise))
+    try:  # anything else is refused with a ProtocolError, never another exception
         parsed = parse(params)
     except ProtocolError:
         return
