@@ -25,6 +25,14 @@ from fts3.geometry import DEFAULT_SETTINGS, SensorSettings, decompose
 _STALE_S = 1.0
 
 
+def _seconds(text: str) -> float:
+    """An argparse type: a positive, finite number of seconds."""
+    value = float(text)
+    if not 0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text}")
+    return value
+
+
 def register(commands: argparse._SubParsersAction[Any]) -> None:
     """Add this package's subcommands to the `rh8d` parser."""
     forces = commands.add_parser(
@@ -38,7 +46,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     )
     forces.add_argument("--csv", type=Path, metavar="FILE", help="record every frame here")
     forces.add_argument(
-        "--duration", type=float, metavar="S", help="stop after S seconds (default: Ctrl-C)"
+        "--duration", type=_seconds, metavar="S", help="stop after S seconds (default: Ctrl-C)"
     )
     forces.add_argument(
         "--settings",
@@ -47,7 +55,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         help="sensor axis/sign conventions (SensorSettings)",
     )
     forces.add_argument(
-        "--refresh", type=float, default=0.1, metavar="S", help="display interval (default 0.1)"
+        "--refresh", type=_seconds, default=0.1, metavar="S", help="display interval (default 0.1)"
     )
     forces.set_defaults(handler=run)
 

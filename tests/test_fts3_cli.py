@@ -104,6 +104,16 @@ def test_a_live_table_on_a_terminal(board: VirtualFTS3Board) -> None:
     assert index_rows and all("+2.000" in row and "0.500" in row for row in index_rows)
 
 
+@pytest.mark.parametrize("option", ["--duration", "--refresh"])
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])
+def test_times_must_be_positive_seconds(
+    option: str, value: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit):
+        forces(["--port", "unused", option, value])
+    assert "must be a positive number of seconds" in capsys.readouterr().err
+
+
 def test_errors_are_reported_not_raised(capsys: pytest.CaptureFixture[str]) -> None:
     assert forces(["--port", "/dev/does-not-exist-fts3", "--duration", "0.1"]) == 1
     assert "cannot open FTS3 port" in capsys.readouterr().err
