@@ -145,6 +145,11 @@ def generate(
     postures, types = [], []
     for k, name in enumerate(GRASP_TYPES):
         c_curve, s_curve = nominal_curve(name, side)
+        if not min_size_m < s_curve[0]:  # NaN too
+            raise ValueError(
+                f"min_size_m {min_size_m} m is not below the {name} family's widest "
+                f"{s_curve[0]:.3f} m (sizes are metres)"
+            )
         target = rng.uniform(max(min_size_m, s_curve[-1]), s_curve[0], n_per_type)
         c = np.interp(target, s_curve[::-1], c_curve[::-1])
         noise = rng.normal(0.0, 1.0, (n_per_type, 7)) * _NOISE_SD

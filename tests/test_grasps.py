@@ -108,5 +108,8 @@ def test_the_seed_reproduces_the_data_and_another_seed_does_not() -> None:
 def test_bad_arguments_raise() -> None:
     with pytest.raises(ValueError, match="n_per_type"):
         generate(0)
+    for min_size in (20.0, float("nan")):  # millimetres by mistake, or nothing
+        with pytest.raises(ValueError, match="sizes are metres"):
+            generate(5, min_size_m=min_size)
     with pytest.raises(ValueError, match="unknown grasp type"):
         family("power", np.zeros(3))
