@@ -7,10 +7,13 @@ How a transaction runs, and why:
   share a bus never interleave packets.
 * Stale input is flushed before the request, so an old reply cannot answer a new question.
 * Replies are read with pyserial's blocking ``read`` (select, never a spin): the 7-byte
-  prefix, then exactly the length it announces (plus the next reply's prefix when one is
-  due). The whole transaction has a deadline of wire time (10 bits a byte at ``baudrate``)
-  for the request and every expected reply, one ``return_delay_s`` per reply, and
-  ``latency_s`` of allowance for USB and OS scheduling.
+  prefix, then exactly the length it announces. Of a SYNC or BULK read, the replies between
+  the first and the last are read together (their least size), after a sleep for their
+  wire time when they come at wire speed: three wake-ups instead of one per servo.
+* A transaction's budget is the wire time (10 bits a byte at ``baudrate``) of the request
+  and every expected reply, one ``return_delay_s`` per reply, and ``latency_s`` of
+  allowance for USB and OS scheduling. Each read blocks for at most the budget and none
+  starts after it has passed, so a transaction gives up within twice its budget.
 * A reply must come from the expected id with the expected length and a valid CRC; anything
   else is a :class:`~rh8d.errors.CrcError`, a missing reply a
   :class:`~rh8d.errors.BusTimeoutError`. Both are retried up to ``retries`` times, after the
@@ -107,7 +110,10 @@ class BusStats:
     per_id: dict[int, IdStats] = field(default_factory=dict)
 
     def of(self, id: int) -> IdStats:
-        return self.per_id.setdefault(id, IdStats())
+        stats = self.per_id.get(id)
+        if stats is None:
+            stats = self.per_id[id] = IdStats()
+        return stats
 
 
 class Bus:
@@ -201,10 +207,10 @@ class Bus:
         return self.read_many(id, [register], alerts=alerts)[register.name]
 
     def read_many(
-        self, id: int, registers: Iterable[Register], *, alerts: bool = True
+        self, id: int, registers: Iterable[Register] | Block, *, alerts: bool = True
     ) -> dict[str, int]:
         """Several registers of one device with one READ of the block that spans them."""
-        block = plan_block(registers)
+        block = _plan(registers)
         (packet,) = self._transact(
             encode_read(id, block.address, block.length), [(id, block.length)], alerts=alerts
         )
@@ -223,10 +229,14 @@ class Bus:
         self._transact(encode_write(id, block.address, data), replies, alerts=alerts)
 
     def sync_read(
-        self, ids: Sequence[int], registers: Iterable[Register], *, alerts: bool = True
+        self, ids: Sequence[int], registers: Iterable[Register] | Block, *, alerts: bool = True
     ) -> dict[int, dict[str, int]]:
-        """The same registers of several devices with one SYNC_READ: ``{id: {name: value}}``."""
-        block = plan_block(registers)
+        """The same registers of several devices with one SYNC_READ: ``{id: {name: value}}``.
+
+        ``registers`` may be a planned :class:`~rh8d.control_table.Block` (planned once, read
+        every cycle).
+        """
+        block = _plan(registers)
         packets = self._transact(
             encode_sync_read(ids, block.address, block.length),
             [(id, block.length) for id in ids],
@@ -234,21 +244,23 @@ class Bus:
         )
         return {p.id: block.extract(p.params) for p in packets}
 
-    def sync_write(self, values: Mapping[int, Mapping[Register, int]]) -> None:
-        """The same registers to several devices with one SYNC_WRITE (nobody replies)."""
-        packed = {id: _pack(regs) for id, regs in values.items()}
-        blocks = {(b.address, b.length) for b, _ in packed.values()}
-        if len(blocks) != 1:
-            raise ValueError("sync_write needs the same registers for every id; use bulk_write")
-        ((address, length),) = blocks
-        data = {id: d for id, (_, d) in packed.items()}
-        self._transact(encode_sync_write(address, length, data), [], alerts=False)
+    def sync_write(
+        self, registers: Iterable[Register] | Block, values: Mapping[int, Mapping[str, int]]
+    ) -> None:
+        """The same registers to several devices with one SYNC_WRITE (nobody replies).
+
+        ``values`` is ``{id: {register name: value}}``, the shape :meth:`sync_read` returns;
+        every id must give every register (ValueError otherwise, and nothing is sent).
+        """
+        block = _plan(registers)
+        data = {id: block.pack(regs) for id, regs in values.items()}
+        self._transact(encode_sync_write(block.address, block.length, data), [], alerts=False)
 
     def bulk_read(
         self, requests: Mapping[int, Iterable[Register]], *, alerts: bool = True
     ) -> dict[int, dict[str, int]]:
         """Different registers of several devices with one BULK_READ."""
-        blocks = {id: plan_block(regs) for id, regs in requests.items()}
+        blocks = {id: _plan(regs) for id, regs in requests.items()}
         items = [(id, b.address, b.length) for id, b in blocks.items()]
         packets = self._transact(
             encode_bulk_read(items), [(id, n) for id, _, n in items], alerts=alerts
@@ -328,13 +340,17 @@ class Bus:
         expected = sum(_STATUS_OVERHEAD + _max_stuffed(n) for _, n in replies)
         budget = ((len(request) + expected) * self._byte_s
                   + len(replies) * self.return_delay_s + self.latency_s)
+        if port.timeout != budget:  # reconfiguring a port costs syscalls: only on a change
+            port.timeout = budget
         deadline = time.monotonic() + budget
         packets: list[StatusPacket] = []
         missing: list[int] = []
         for i, (id, length) in enumerate(replies):
             later = [later_id for later_id, _ in replies[i + 1:]]
             try:
-                packet = self._receive(id, length, _PREFIX if later else 0, later, deadline)
+                if i == 1 and len(later) > 1:
+                    self._await_wire(replies[1:-1], deadline)
+                packet = self._receive(id, length, later, deadline)
             except BusTimeoutError as exc:
                 self._missing([*missing, id, *later], str(exc))
             if packet is None:
@@ -344,6 +360,19 @@ class Bus:
         if missing:
             self._missing(missing)
         return packets
+
+    def _await_wire(self, replies: Sequence[tuple[int, int]], deadline: float) -> None:
+        """Collect ``replies`` and the next prefix with one read, after sleeping while they
+        cross the wire if they come at wire speed (none is in yet).
+
+        The bytes read are the least those replies can be, so nothing past them is taken.
+        One wake-up instead of one per reply; the reply after them is read on its own, so
+        these are decoded while it is still on its way.
+        """
+        size = sum(_STATUS_OVERHEAD + n for _, n in replies)
+        if not self._rx and not self._port.in_waiting:
+            time.sleep(size * self._byte_s)
+        self._fill(size + _PREFIX, 0, deadline, replies[0][0])
 
     def _missing(self, ids: list[int], detail: str = "") -> NoReturn:
         for id in ids:
@@ -356,7 +385,7 @@ class Bus:
         )
 
     def _receive(
-        self, id: int, length: int, lookahead: int, later: list[int], deadline: float
+        self, id: int, length: int, later: list[int], deadline: float
     ) -> StatusPacket | None:
         """The status packet of ``id`` with ``length`` parameter bytes, or an error.
 
@@ -378,7 +407,7 @@ class Bus:
             self._framing_error(id, f"expected a reply from id {id} with {length} bytes of data, "
                                 f"got a prefix naming id {buf[4]} and length {announced}")
         total = _PREFIX + announced
-        self._fill(total + lookahead, total, deadline, id)
+        self._fill(total, total, deadline, id)
         frame = bytes(buf[:total])
         del buf[:total]
         events = self._decoder.feed(frame)
@@ -404,11 +433,8 @@ class Bus:
         """Read until the buffer holds ``want`` bytes or time is up; below ``need``: timeout."""
         buf = self._rx
         missing = want - len(buf)
-        if missing > 0:
-            remaining = deadline - time.monotonic()
-            if remaining > 0:
-                self._port.timeout = remaining
-                buf += self._port.read(missing)
+        if missing > 0 and time.monotonic() < deadline:
+            buf += self._port.read(missing)  # blocks for at most one budget
         if len(buf) < need:
             raise BusTimeoutError(f"got {len(buf)} of {need} bytes from id {id} in time", (id,))
 
@@ -430,6 +456,10 @@ class Bus:
 def _max_stuffed(length: int) -> int:
     """The most a status body with ``length`` data bytes can stuff to, minus the fixed 2."""
     return length + (length + 2) // 3
+
+
+def _plan(registers: Iterable[Register] | Block) -> Block:
+    return registers if isinstance(registers, Block) else plan_block(registers)
 
 
 def _pack(values: Mapping[Register, int]) -> tuple[Block, bytes]:

@@ -22,16 +22,22 @@ import serial
 
 from rh8d.bus import Bus
 from rh8d.calibration import Calibration
-from rh8d.control_table import ACTUATOR, ACTUATOR_STATE_BLOCK, MAIN_BOARD
+from rh8d.control_table import (
+    ACTUATOR,
+    ACTUATOR_GOAL_BLOCK,
+    ACTUATOR_STATE_BLOCK,
+    MAIN_BOARD,
+    plan_block,
+)
 from rh8d.description import ACTUATORS, Side
 
 MAIN_BOARD_ID = {"right": 30, "left": 40}
-_GOAL = ACTUATOR["goal_position"]
-_SPEED = ACTUATOR["goal_speed"]
-_TORQUE = ACTUATOR["torque_enable"]
-_ERROR = ACTUATOR["hardware_error"]
-_CURRENT_LIMIT = ACTUATOR["current_limit"]
-_PALM = (MAIN_BOARD["palm_ir_distance"], MAIN_BOARD["capacitive_1"], MAIN_BOARD["capacitive_2"])
+_TORQUE = (ACTUATOR["torque_enable"],)
+_ERROR = (ACTUATOR["hardware_error"],)
+_CURRENT_LIMIT = (ACTUATOR["current_limit"],)
+_PALM = plan_block(
+    (MAIN_BOARD["palm_ir_distance"], MAIN_BOARD["capacitive_1"], MAIN_BOARD["capacitive_2"])
+)
 
 
 @dataclass(frozen=True)
@@ -97,7 +103,7 @@ class RH8D:
         Hardware faults are reported in ``hardware_errors`` rather than raised, so the state
         can always be read; a failed read raises a :class:`~rh8d.errors.BusError`.
         """
-        raw = self.bus.sync_read(self._id_list, ACTUATOR_STATE_BLOCK.registers, alerts=False)
+        raw = self.bus.sync_read(self._id_list, ACTUATOR_STATE_BLOCK, alerts=False)
         now = time.monotonic()
         joints = self.calibration.joints
         by_name = {name: raw[id] for name, id in self.ids.items()}
@@ -130,18 +136,19 @@ class RH8D:
         }
         if ticks:
             self.bus.sync_write(
-                {self.ids[n]: {_GOAL: ticks[n], _SPEED: units[n]} for n in ticks}
+                ACTUATOR_GOAL_BLOCK,
+                {self.ids[n]: {"goal_position": ticks[n], "goal_speed": units[n]} for n in ticks},
             )
         return {name: joints[name].to_rad(t) for name, t in ticks.items()}
 
     def clear_errors(self) -> None:
         """Zero every actuator's hardware-error register (one SYNC_WRITE); torque stays off
         after a shutdown until the next goal or torque-enable write."""
-        self.bus.sync_write({id: {_ERROR: 0} for id in self._id_list})
+        self.bus.sync_write(_ERROR, {id: {"hardware_error": 0} for id in self._id_list})
 
     def set_torque(self, enabled: bool) -> None:
         """Switch every actuator's torque on or off (one SYNC_WRITE)."""
-        self.bus.sync_write({id: {_TORQUE: int(enabled)} for id in self._id_list})
+        self.bus.sync_write(_TORQUE, {id: {"torque_enable": int(enabled)} for id in self._id_list})
 
     @contextmanager
     def torque(self) -> Iterator[RH8D]:
@@ -157,7 +164,8 @@ class RH8D:
         if limits_ma is None:
             limits_ma = {n: j.current_limit_ma for n, j in self.calibration.joints.items()}
         self._check_names(limits_ma)
-        self.bus.sync_write({self.ids[n]: {_CURRENT_LIMIT: int(v)} for n, v in limits_ma.items()})
+        self.bus.sync_write(_CURRENT_LIMIT,
+                            {self.ids[n]: {"current_limit": int(v)} for n, v in limits_ma.items()})
 
     def read_palm_sensors(self) -> PalmSensors:
         """Palm IR distance and the two capacitive sensors, with one READ of the main board."""

@@ -64,12 +64,11 @@ def test_write_then_read_round_trips_through_the_servo(bus: Bus, virtual_hand: V
         "goal_speed": 321, "torque_limit": 654}
 
 
-def test_signed_register_reads_negative(bus: Bus, virtual_hand: VirtualHand) -> None:
-    virtual_hand.servo(33).registers.write(68, 2, -250)
-    virtual_hand.servo(33).registers.write(38, 2, -7)
-    values = bus.read_many(33, [A["present_current"], A["present_speed"]])
-    assert values["present_current"] in (-250, emulated(virtual_hand, 33, "present_current"))
-    assert values["present_speed"] == emulated(virtual_hand, 33, "present_speed")
+def test_signed_register_reads_negative(bus: Bus) -> None:
+    bus.write_many(33, {A["goal_position"]: 0, A["goal_speed"]: 100})  # moving down, slowly
+    time.sleep(0.05)
+    values = bus.read_many(33, [A["present_speed"], A["moving"]])
+    assert values["moving"] == 1 and values["present_speed"] == -100
 
 
 def test_sync_read_returns_every_register_of_every_actuator(
@@ -89,7 +88,8 @@ def test_sync_write_sets_goal_and_speed_of_all_actuators(
     bus: Bus, virtual_hand: VirtualHand
 ) -> None:
     sent_before = bus.stats.sent
-    bus.sync_write({id: {A["goal_position"]: 1000 + id, A["goal_speed"]: id} for id in IDS})
+    bus.sync_write([A["goal_position"], A["goal_speed"]],
+                   {id: {"goal_position": 1000 + id, "goal_speed": id} for id in IDS})
     assert bus.stats.sent == sent_before + 1
     barrier(bus)
     for id in IDS:
@@ -97,9 +97,13 @@ def test_sync_write_sets_goal_and_speed_of_all_actuators(
         assert emulated(virtual_hand, id, "goal_speed") == id
 
 
-def test_sync_write_refuses_different_registers_per_id(bus: Bus) -> None:
-    with pytest.raises(ValueError, match="bulk_write"):
-        bus.sync_write({31: {A["goal_speed"]: 1}, 32: {A["torque_limit"]: 1}})
+def test_sync_write_refuses_missing_values_and_sends_nothing(bus: Bus) -> None:
+    with pytest.raises(ValueError, match="do not match"):
+        bus.sync_write([A["goal_speed"], A["torque_limit"]],
+                       {31: {"goal_speed": 1, "torque_limit": 2}, 32: {"goal_speed": 1}})
+    with pytest.raises(ValueError, match="out of range"):
+        bus.sync_write([A["goal_speed"]], {31: {"goal_speed": 5000}})
+    assert bus.stats.sent == 0
 
 
 def test_bulk_read_and_write_different_blocks(bus: Bus, virtual_hand: VirtualHand) -> None:

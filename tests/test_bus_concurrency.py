@@ -23,8 +23,7 @@ def test_threads_sharing_a_bus_get_correct_uninterleaved_answers(
     rounds = 60
     errors: list[str] = []
     with Bus(virtual_hand.control_port, latency_s=0.2) as bus:
-        bus.sync_write({id: {SPEED: v["goal_speed"], LIMIT: v["torque_limit"]}
-                        for id, v in expected.items()})
+        bus.sync_write([SPEED, LIMIT], expected)
 
         def single(id: int) -> None:
             for _ in range(rounds):

@@ -244,7 +244,8 @@ def test_speed_units_are_positive_and_bounded(name: str, speed: float) -> None:
     units = CAL.speed_to_units(name, speed)
     assert 1 <= units <= 1023
     if 1 < units < 1023:
-        assert CAL.units_to_speed(name, units) == pytest.approx(speed, rel=0.5 / units + 1e-9)
+        half_unit = abs(CAL.units_to_speed(name, 1)) / 2
+        assert abs(CAL.units_to_speed(name, units) - speed) <= half_unit * (1 + 1e-9)
 
 
 def test_calibration_file_round_trip(tmp_path: Path, virtual_hand: VirtualHand) -> None:
