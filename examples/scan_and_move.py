@@ -1,4 +1,4 @@
-# Scan the RH8D's bus, move every joint to a limit and back, and print the hand's state.
+# One of the paper's experiments as a program: the virtual hand by default, --port for a real one.
 """Runs on a virtual hand by default (started in this process); ``--port P`` for a real one.
 
     python examples/scan_and_move.py

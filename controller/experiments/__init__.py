@@ -1,0 +1,31 @@
+# The paper's five experiments on the virtual (or a real) hand, and what each run achieved.
+"""``controller.experiments``: run one of the paper's experiments and get its :class:`Outcome`.
+
+::
+
+    from controller.experiments import EXPERIMENTS, RunConfig, run_experiment
+    outcome = run_experiment(EXPERIMENTS["pick_and_place"], RunConfig())
+    print(outcome.summary())
+
+Each experiment writes ``runs/<name>/<name>.mcap`` (the controller's run log) and
+``<name>.png`` (the paper-style signal figure).
+"""
+
+from controller.experiments import (
+    add_weight,
+    handover,
+    pick_and_place,
+    pinch_handover,
+    rotate_and_place,
+)
+from controller.experiments.outcome import Outcome
+from controller.experiments.rig import TUNED_PARAMS
+from controller.experiments.runner import Experiment, RunConfig, run_experiment
+
+EXPERIMENTS: dict[str, Experiment] = {
+    module.EXPERIMENT.name: module.EXPERIMENT
+    for module in (pick_and_place, rotate_and_place, handover, pinch_handover, add_weight)
+}
+
+__all__ = ["EXPERIMENTS", "TUNED_PARAMS", "Experiment", "Outcome", "RunConfig",
+           "run_experiment"]

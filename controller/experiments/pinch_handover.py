@@ -1,0 +1,23 @@
+# Experiment 4: pick up the foam brick with a pinch, turn it 180 degrees, hand it over.
+from __future__ import annotations
+
+import math
+
+from controller.experiments.runner import Experiment, Run
+
+
+def script(run: Run) -> None:
+    """Pick with thumb and index, roll it over, carry it to the person, who takes it."""
+    run.pick()
+    run.turn((0.0, 1.0, 0.0), math.pi)
+    run.transport((0.0, 0.20, 0.0))
+    run.handover()
+
+
+EXPERIMENT = Experiment(
+    name="pinch_handover",
+    title="Pick a foam brick with a pinch, rotate it 180 degrees and hand it over",
+    object="foam_brick",
+    grasp_type="pinch",
+    script=script,
+)

@@ -1,0 +1,96 @@
+# Where the arm puts the open hand so that a decoded grasp closes on a catalog object.
+"""Grasp placement for the virtual experiments: a top grasp around the object's upper part.
+
+The grasp axis (thumb to index) runs along world x, the palm faces down
+(``rh8d.virtual.world.TOP_GRASP``). The hand is placed so that, at the decoder's posture for
+the object's width, the thumb pad and the mean of the finger pads sit on either side of
+the object's axis, ``BELOW_TOP_M`` under its top. On a wide box the tripod would land the
+ring finger (which curls with the middle one) on the object before the index, so the hand
+is shifted along the finger row until the ring finger clears the object's side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rh8d.virtual.arm import quat_from_matrix
+from rh8d.virtual.world import TABLE_TOP_Z, TOP_GRASP, FloatArray, World
+from synergy import PostureDecoder
+
+#: Depth of the pads' centre under the object's top, m.
+BELOW_TOP_M = 0.02
+#: Least height of the pads' centre over the table (the thumb sits lower than the fingers), m.
+MIN_HEIGHT_M = 0.02
+#: The pads' opening at the start of a grasp, beyond the object's width, m.
+PREGRASP_MARGIN_M = 0.03
+#: Clearance of the ring finger beyond a box's side, m (phalanx radius and some).
+RING_CLEARANCE_M = 0.014
+#: The hand's shift along the grasp axis, away from the thumb (which reaches the object
+#: first: its pad is tilted and its rim touches before the pad frame's origin), m.
+THUMB_SHIFT_M = 0.0
+#: The smallest grasp size the controller may command, under the object's width, m: a
+#: squeeze floor, so that pads tilted on a flat face (whose shear reading grows with the
+#: squeeze and raises f_min with it) cannot run the servos into their overload cut-off.
+SQUEEZE_DEPTH_M = 0.006
+#: Height of the approach above the grasp pose, m.
+APPROACH_M = 0.08
+
+
+@dataclass(frozen=True)
+class GraspPlacement:
+    """Flange pose for the grasp, the grasp sizes to start from and not to go below, and
+    the grasp centre (m)."""
+
+    flange_pos: FloatArray
+    flange_quat: FloatArray
+    pregrasp_size_m: float
+    min_size_m: float
+    centre: FloatArray
+
+    @property
+    def approach_pos(self) -> FloatArray:
+        above: FloatArray = self.flange_pos + np.array([0.0, 0.0, APPROACH_M])
+        return above
+
+
+def half_extents(world: World) -> FloatArray:
+    """Half the object's extents along world x and y as it stands now, m."""
+    spec = world.spec
+    if spec.shape != "box":
+        return np.full(2, spec.size[0])
+    rot = np.abs(world.object_pose().rotation[:2, :2])
+    return np.asarray(rot @ np.array(spec.size[:2]), dtype=np.float64)
+
+
+def posture(decoder: PostureDecoder, grasp_type: str, size_m: float) -> FloatArray:
+    """The decoder's eight actuator targets (wrist rotation 0) at a grasp size."""
+    targets = decoder.decode(grasp_type, size_m).targets
+    return np.array([0.0, *(targets[name] for name in decoder.joint_names)])
+
+
+def place(world: World, decoder: PostureDecoder, grasp_type: str,
+          below_top_m: float = BELOW_TOP_M) -> GraspPlacement:
+    """The top grasp of ``world``'s object where it stands, ``below_top_m`` under its top."""
+    spec = world.spec
+    obj = world.object_pose().pos
+    xy = obj[:2]
+    top = obj[2] + spec.half_height
+    z = max(top - below_top_m, TABLE_TOP_Z + MIN_HEIGHT_M)
+    half_x, half_y = half_extents(world)
+    contact = posture(decoder, grasp_type, 2 * half_x + 0.004)
+    fingers = (0, 0, 1, 2) if grasp_type != "pinch" else (0, 1)
+    y_shift = 0.0
+    if grasp_type != "pinch" and spec.shape == "box":
+        pads, _ = world.pad_frames_at(contact)
+        row = pads @ TOP_GRASP.T  # pad positions rotated into the world
+        ring_from_centre = row[3, 1] - row[list(fingers), 1].mean()
+        y_shift = min(0.0, -(half_y + RING_CLEARANCE_M) - ring_from_centre)
+    centre = np.array([xy[0] + THUMB_SHIFT_M, xy[1] + y_shift, z])
+    flange = world.flange_position_for(contact, centre, TOP_GRASP, fingers=fingers)
+    low, high = decoder.size_range
+    pregrasp = float(min(max(2 * half_x + PREGRASP_MARGIN_M, low), high))
+    floor = float(min(max(2 * half_x - SQUEEZE_DEPTH_M, low), pregrasp - 1e-3))
+    return GraspPlacement(flange, quat_from_matrix(TOP_GRASP), pregrasp, floor,
+                          np.array([xy[0], xy[1], z]))

@@ -1,0 +1,185 @@
+# The stack an experiment runs on: Simulation + RH8D + FTS3 over ptys + decoder + controller.
+"""``VirtualRig`` builds the full stack on the virtual hand, byte for byte over two ptys:
+
+``Simulation`` (MuJoCo world, emulated servo bus, FTS3 board; lockstep pacing so that each
+sensor frame waits for the controller's goal write) -> ``RH8D`` and ``FTS3`` drivers on the
+ports -> the posture decoder -> a grasp controller (the synergy ``GraspLoop`` or a
+baseline). The arm and the person are frame callbacks of the simulation.
+
+``HardwareRig`` is the same controller on a real hand: the operator is the arm and the
+person, and the hand's orientation is fixed unless given.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from types import TracebackType
+from typing import Protocol
+
+import numpy as np
+
+from controller.law import Command, GraspType, Mode
+from controller.loop import FixedArmPose, GraspLoop
+from controller.params import ControllerParams
+from fts3 import FTS3
+from rh8d.virtual.arm import Arm
+from rh8d.virtual.objects import ObjectSpec
+from rh8d.virtual.person import Person
+from rh8d.virtual.simulation import Simulation
+from rh8d.virtual.world import World
+from synergy import PostureDecoder
+
+#: Wall seconds the simulation waits for the controller's write before stepping anyway.
+LOCKSTEP_TIMEOUT_S = 0.5
+#: Wall seconds without a sensor frame before the drivers call the stream stale (generous:
+#: the machine may be busy; the law's own staleness check runs on the board's clock).
+STALE_AFTER_S = 2.0
+
+#: Settings tuned on the virtual hand (see docs in controller/experiments/__init__.py):
+#: used until controller.params carries them as its defaults.
+TUNED_PARAMS = ControllerParams(
+    gain=3.0, k_grasp_m_per_n=0.002, band_n=0.25, support_min_n=0.3, support_debounce=5,
+)
+
+
+class GraspController(Protocol):
+    """What an experiment needs of a grasp controller (the synergy loop or a baseline)."""
+
+    name: str
+
+    def grasp(self, grasp_type: GraspType | str) -> None: ...
+    def release(self) -> None: ...
+    @property
+    def mode(self) -> Mode: ...
+    def holding(self) -> bool: ...
+    def detects_support(self) -> bool: ...
+    def start(self) -> None: ...
+    def close(self) -> None: ...
+
+
+class SynergyController:
+    """The paper's controller: a :class:`GraspLoop` with the synergy decoder."""
+
+    name = "synergy"
+
+    def __init__(self, loop: GraspLoop) -> None:
+        self.loop = loop
+
+    def grasp(self, grasp_type: GraspType | str) -> None:
+        self.loop.grasp(grasp_type)
+
+    def release(self) -> None:
+        self.loop.release()
+
+    @property
+    def mode(self) -> Mode:
+        return self.loop.mode
+
+    def holding(self) -> bool:
+        """In GRASP with the normal force at or above the band's floor."""
+        cmd: Command | None = self.loop.last_command
+        return (cmd is not None and cmd.mode is Mode.GRASP and cmd.hold is None
+                and cmd.normal_hat_n >= cmd.f_min_n)
+
+    def detects_support(self) -> bool:
+        return True
+
+    def start(self) -> None:
+        self.loop.start()
+
+    def close(self) -> None:
+        self.loop.close()
+
+
+#: Builds a controller from the drivers: (hand, sensors, decoder, arm pose, params, log path).
+ControllerFactory = Callable[..., GraspController]
+
+
+def synergy_factory(hand: object, sensors: FTS3, decoder: PostureDecoder, arm: object,
+                    params: ControllerParams, log: Path | None) -> GraspController:
+    loop = GraspLoop(hand, sensors, decoder, arm, params=params, log=log,  # type: ignore[arg-type]
+                     frame_timeout_s=STALE_AFTER_S)
+    return SynergyController(loop)
+
+
+def params_for(base: ControllerParams, min_size_m: float,
+               pregrasp_size_m: float) -> ControllerParams:
+    """``base`` with the grasp size between the squeeze floor and the pre-grasp opening
+    (where a grasp starts and a release ends)."""
+    return ControllerParams.model_validate(
+        {**base.model_dump(), "size_limits_m": (min_size_m, pregrasp_size_m)})
+
+
+class VirtualRig:
+    """The full virtual stack for one run; a context manager that tears it all down."""
+
+    def __init__(self, spec: ObjectSpec, *, speed: float = math.inf, seed: int = 0) -> None:
+        self.world = World(spec)
+        self.sim = Simulation(self.world, speed=speed, lockstep=True,
+                              lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, seed=seed)
+        self.arm = Arm(self.sim)
+        self.person = Person(self.sim)
+        self.decoder = PostureDecoder.load()
+        self.hand: object | None = None
+        self.sensors: FTS3 | None = None
+        self.controller: GraspController | None = None
+        self._wall0 = time.perf_counter()
+
+    def start(self, factory: ControllerFactory, params: ControllerParams,
+              log: Path | None) -> GraspController:
+        """Open the drivers on the ptys, start physics and the controller."""
+        from rh8d.hand import RH8D  # the driver (imported late: only the rig needs it)
+
+        self.sim.start()
+        self.hand = RH8D.open(self.sim.control_port)
+        self.sensors = FTS3(self.sim.sensor_port, stale_after_s=STALE_AFTER_S)
+        self.sensors.enable_time()
+        self.controller = factory(self.hand, self.sensors, self.decoder, self.arm, params, log)
+        self.controller.start()
+        return self.controller
+
+    def wait_sim(self, seconds: float) -> None:
+        """Let ``seconds`` of simulated time pass."""
+        self.sim.wait_until(self.sim.time + seconds, timeout_s=max(30.0, 60 * seconds))
+
+    def wait_for(self, done: Callable[[], bool], max_s: float) -> bool:
+        """Poll ``done()`` until true or ``max_s`` of simulated time pass."""
+        end = self.sim.time + max_s
+        while self.sim.time < end:
+            if done():
+                return True
+            self.sim.check()
+            time.sleep(0.002)
+        return done()
+
+    @property
+    def wall_s(self) -> float:
+        return time.perf_counter() - self._wall0
+
+    def close(self) -> None:
+        try:
+            if self.controller is not None:
+                self.controller.close()
+        finally:
+            try:
+                if self.sensors is not None:
+                    self.sensors.close()
+                if self.hand is not None:
+                    self.hand.close()  # type: ignore[attr-defined]
+            finally:
+                self.sim.close()
+
+    def __enter__(self) -> VirtualRig:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, err: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+
+def hardware_arm(orientation: np.ndarray | None) -> FixedArmPose:
+    """The real hand's pose: fixed (identity: forearm up) unless the caller gives one."""
+    return FixedArmPose(orientation)

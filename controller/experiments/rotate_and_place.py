@@ -1,0 +1,28 @@
+# Experiment 2: pick up the chips can (tripod), turn it 90 degrees, place it lying on the box.
+from __future__ import annotations
+
+import math
+
+from controller.experiments.runner import Experiment, Run
+from rh8d.virtual.world import BOX_CENTER, BOX_HALF_SIZE
+
+
+def script(run: Run) -> None:
+    """Pick, turn the can to lie horizontal, carry it over the box, lower onto it, let go."""
+    run.pick()
+    run.turn((0.0, 1.0, 0.0), math.pi / 2)
+    can = run.rig.sim.object_pose().pos
+    lying_half_height = run.rig.world.spec.size[0]
+    above_box = (BOX_CENTER[0] - can[0], BOX_CENTER[1] - can[1],
+                 BOX_CENTER[2] + BOX_HALF_SIZE[2] + lying_half_height + 0.03 - can[2])
+    run.transport(above_box)
+    run.place()
+
+
+EXPERIMENT = Experiment(
+    name="rotate_and_place",
+    title="Pick a chips can, rotate it 90 degrees and place it on a box (tripod)",
+    object="chips_can",
+    grasp_type="tripod",
+    script=script,
+)
