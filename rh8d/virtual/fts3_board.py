@@ -8,7 +8,8 @@ frame. Forces come from a settable source (a constant, or a callable of board ti
 seconds) or from ``emit(forces)``; all are newtons in the sensor frame, which under the
 default :class:`fts3.SensorSettings` is the pad frame (pressing gives a negative X). With
 the manual clock the source is called only from ``emit`` (and ``calibrate`` tares the
-last frame's forces); with the timer thread it is called from that thread.
+last frame's forces); with the timer thread it is called from that thread, and by
+``calibrate`` from the command thread (always under the board's lock).
 
 What the board reads is ``force + bias - tare + noise`` (noise seeded), saturated at
 ``range_n`` (the sensor's range, about 30 N) and rounded to 1 mN; ``present`` (5, 3) marks
