@@ -179,6 +179,8 @@ def test_a_new_software_tare_uses_raw_frames_only_and_keeps_the_old_one_meanwhil
     board, sensors = manual
     board.set_force_source(np.full((5, 3), 0.4))
     np.testing.assert_allclose(tare_while_emitting(board, sensors, 3), 0.4)
+    settle(board, sensors)
+    before = sensors.stats.frames
     stream = sensors.frames()
     board.emit()
     np.testing.assert_allclose(next(stream).forces_n, 0.0, atol=1e-12)  # tared, not yet waited
@@ -186,11 +188,11 @@ def test_a_new_software_tare_uses_raw_frames_only_and_keeps_the_old_one_meanwhil
     np.testing.assert_allclose(tare_while_emitting(board, sensors, 2), 0.7, atol=1e-12)
     board.emit()
     settle(board, sensors)
-    *during, after = [next(stream) for _ in range(sensors.stats.frames - 4)]
-    assert during  # frames kept flowing while the tare collected
-    for frame in during:
-        np.testing.assert_allclose(frame.forces_n, 0.3, atol=1e-12)  # the old tare still held
-    np.testing.assert_allclose(after.forces_n, 0.0, atol=1e-12)
+    seen = [next(stream).forces_n for _ in range(sensors.stats.frames - before - 1)]
+    old = [bool(np.allclose(f, 0.3, atol=1e-12)) for f in seen]  # the first tare still held
+    new = [bool(np.allclose(f, 0.0, atol=1e-12)) for f in seen]
+    k = old.count(True)
+    assert k >= 2 and all(old[:k]) and all(new[k:]) and new[-1], seen
 
 
 def test_a_second_frames_iterator_takes_over_and_keeps_its_queue(
