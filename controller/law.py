@@ -12,9 +12,21 @@ Per step, over the active fingers of the grasp type:
    it, unchanged inside it.
 5. RELEASE: ``g += K_release*max(fn_hat, 0)`` (never closes).
 6. ``g`` is clamped to the size limits; it starts at the maximum.
-7. Support: the tangential forces, rotated to the world frame and summed, point more
-   than ``support_angle`` away from gravity with at least ``support_min`` newtons for
-   ``support_debounce`` consecutive frames: GRASP becomes RELEASE.
+7. Support: the pad forces, rotated to the world frame and summed, point more than
+   ``support_angle`` away from gravity with at least ``support_min`` newtons for
+   ``support_debounce`` consecutive frames: GRASP becomes RELEASE. The sum is of the whole
+   pad forces by default (``support_force="total"``): by Newton it is exactly the load the
+   object puts on the hand, gravity plus whatever supports or pulls it. The paper sums the
+   tangential parts only (``support_force="tangential"``), which equals the load only when
+   the pads face each other squarely; on the RH8D the thumb pad sits 25-38 degrees off the
+   grasp axis in tripod and pinch postures, so part of every squeeze reads as tangential
+   and a push from below never turns the tangential sum upward (measured in the virtual
+   hand with a person pushing a held bottle: pads' net vertical force +3.7 N to -2.5 N,
+   tangential sum still downward).
+   Support detection is armed only after the load has pulled along gravity (within
+   ``support_angle``, at least ``support_min``) for ``carry_frames`` consecutive frames in
+   GRASP: an object still resting on the table, or nudged while the fingers close on it,
+   is never mistaken for one being set down.
 
 Modes and transitions (requests come from the operator):
 
@@ -121,6 +133,7 @@ class ControllerState:
     normal_hat_n: float = 0.0
     tangential_hat_n: float = 0.0
     support_count: int = 0
+    carried_count: int = 0  # frames the load has pulled along gravity (arms support detection)
 
     @classmethod
     def initial(
@@ -142,9 +155,10 @@ class Command:
     tangential_hat_n: float
     f_min_n: float
     f_max_n: float
-    net_tangential_world_n: tuple[float, float, float]
-    angle_to_gravity_rad: float  # NaN when the net tangential force is zero
+    net_force_world_n: tuple[float, float, float]  # summed pad load, world frame
+    angle_to_gravity_rad: float  # NaN when the net force is zero
     support_count: int
+    support_armed: bool
 
 
 _NAN3 = (math.nan, math.nan, math.nan)
@@ -172,7 +186,7 @@ def _held(state: ControllerState, params: ControllerParams, reason: Hold) -> Com
     f_min = params.gain * state.tangential_hat_n + params.force_offset_n
     return Command(state.grasp_size_m, state.grasp_type, state.mode, reason, state.normal_hat_n,
                    state.tangential_hat_n, f_min, f_min + params.band_n, _NAN3, math.nan,
-                   state.support_count)
+                   state.support_count, state.carried_count >= params.carry_frames)
 
 
 def _after_request(state: ControllerState, obs: Observation, params: ControllerParams,
@@ -180,21 +194,29 @@ def _after_request(state: ControllerState, obs: Observation, params: ControllerP
     """Apply the operator's request (mode changes only; OPEN also opens the grasp)."""
     if obs.request is Request.OPEN:
         return replace(state, mode=Mode.OPEN, grasp_size_m=params.size_range_m[1],
-                       support_count=0)
+                       support_count=0, carried_count=0)
     if obs.request is Request.GRASP:
-        return replace(state, mode=Mode.GRASP, support_count=0, grasp_type=grasp_type)
+        return replace(state, mode=Mode.GRASP, support_count=0, carried_count=0,
+                       grasp_type=grasp_type)
     if obs.request is Request.RELEASE and state.mode is Mode.GRASP:
         return replace(state, mode=Mode.RELEASE, support_count=0)
     return state
 
 
-def _net_tangential_world(tangential: list[list[float]], pads: list[list[list[float]]],
-                          hand: list[list[float]], active: tuple[int, ...]) -> Vector:
-    """Sum of the active fingers' tangential forces, rotated pad -> hand base -> world."""
+def _net_force_world(normal: list[float], tangential: list[list[float]],
+                     pads: list[list[list[float]]], hand: list[list[float]],
+                     active: tuple[int, ...], total: bool) -> Vector:
+    """Sum of the active pads' loads, rotated pad -> hand base -> world.
+
+    The load on a pad in its frame is ``(-normal, t_y, t_z)`` (compression pushes along
+    -x); with ``total`` False only the tangential part ``(0, t_y, t_z)`` is summed.
+    """
     x = y = z = 0.0
     for i in active:
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = pads[i]
         t0, t1, t2 = tangential[i]
+        if total:
+            t0 -= normal[i]
         x += r00 * t0 + r01 * t1 + r02 * t2
         y += r10 * t0 + r11 * t1 + r12 * t2
         z += r20 * t0 + r21 * t1 + r22 * t2
@@ -231,8 +253,9 @@ def step(state: ControllerState, obs: Observation,
         readings += tangential[i]
     reason = _reading_fault(obs.dt_s, readings, params)
     if reason is None:
-        net = _net_tangential_world(tangential, obs.pad_rotations.tolist(),
-                                    obs.hand_orientation.tolist(), active)
+        net = _net_force_world(normal, tangential, obs.pad_rotations.tolist(),
+                               obs.hand_orientation.tolist(), active,
+                               params.support_force == "total")
         # With finite readings, a non-finite pose entry makes the net force non-finite.
         if not math.isfinite(net[0] + net[1] + net[2]):
             reason = Hold.BAD_POSE
@@ -250,12 +273,20 @@ def step(state: ControllerState, obs: Observation,
     f_max = f_min + params.band_n
 
     angle = _angle(net, params.gravity_world)
-    pushed = math.hypot(*net) >= params.support_min_n and angle > params.support_angle_rad
-    mode, count = state.mode, state.support_count
+    strong = math.hypot(*net) >= params.support_min_n
+    mode, count, carried = state.mode, state.support_count, state.carried_count
+    armed = carried >= params.carry_frames
     if mode is _GRASP:
-        count = count + 1 if pushed else 0
-        if count >= params.support_debounce:
-            mode, count = _RELEASE, 0
+        if not armed:
+            count = 0
+            carried = carried + 1 if strong and angle < params.support_angle_rad else 0
+            armed = carried >= params.carry_frames
+        elif strong and angle > params.support_angle_rad:
+            count += 1
+            if count >= params.support_debounce:
+                mode, count, carried = _RELEASE, 0, 0
+        else:
+            count = 0
 
     size = state.grasp_size_m
     if mode is _GRASP:
@@ -270,6 +301,6 @@ def step(state: ControllerState, obs: Observation,
     if mode is _RELEASE and size >= high:
         mode = _OPEN
 
-    new = ControllerState(mode, state.grasp_type, size, fn_hat, ft_hat, count)
+    new = ControllerState(mode, state.grasp_type, size, fn_hat, ft_hat, count, carried)
     return new, Command(size, state.grasp_type, mode, None, fn_hat, ft_hat, f_min, f_max,
-                        net, angle, count)
+                        net, angle, count, armed and mode is _GRASP)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -52,11 +53,19 @@ class ControllerParams(BaseModel):
         default=None, description="(min, max) grasp size, m; None = the decoder's range")
     support_angle_rad: float = Field(
         default=math.pi / 2, gt=0.0, lt=math.pi,
-        description="net tangential force further than this from gravity is a support, rad")
+        description="net pad load further than this from gravity is a support, rad")
     support_min_n: float = Field(
-        default=0.2, ge=0.0, description="least net tangential force of a support push, N")
+        default=0.2, ge=0.0, description="least net pad load of a support push or a carry, N")
     support_debounce: int = Field(
         default=5, ge=1, description="consecutive support frames before RELEASE, count")
+    support_force: Literal["total", "tangential"] = Field(
+        default="total",
+        description="what the support test sums: whole pad forces (the object's load on the "
+        "hand) or, as the paper writes, their tangential parts only (see controller.law)")
+    carry_frames: int = Field(
+        default=5, ge=1,
+        description="consecutive frames the load must pull along gravity in GRASP before a "
+        "support can release, count")
     stale_after_s: float = Field(
         default=0.1, gt=0.0,
         description="a frame later than this after the previous one is stale, s")

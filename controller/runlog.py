@@ -79,13 +79,14 @@ def _dec_array(data: Any) -> FloatArray:
 def _state_json(s: ControllerState) -> dict[str, Any]:
     return {"mode": s.mode.value, "grasp_type": s.grasp_type.value,
             "grasp_size_m": _enc(s.grasp_size_m), "normal_hat_n": _enc(s.normal_hat_n),
-            "tangential_hat_n": _enc(s.tangential_hat_n), "support_count": s.support_count}
+            "tangential_hat_n": _enc(s.tangential_hat_n), "support_count": s.support_count,
+            "carried_count": s.carried_count}
 
 
 def _state_from(d: dict[str, Any]) -> ControllerState:
     return ControllerState(Mode(d["mode"]), GraspType(d["grasp_type"]), _dec(d["grasp_size_m"]),
                            _dec(d["normal_hat_n"]), _dec(d["tangential_hat_n"]),
-                           int(d["support_count"]))
+                           int(d["support_count"]), int(d["carried_count"]))
 
 
 def _obs_json(o: Observation) -> dict[str, Any]:
@@ -112,17 +113,18 @@ def _cmd_json(c: Command) -> dict[str, Any]:
     out: dict[str, Any] = {name: _enc(getattr(c, name)) for name in _COMMAND_FLOATS}
     out |= {"grasp_type": c.grasp_type.value, "mode": c.mode.value,
             "hold": None if c.hold is None else c.hold.value,
-            "net_tangential_world_n": [_enc(v) for v in c.net_tangential_world_n],
-            "support_count": c.support_count}
+            "net_force_world_n": [_enc(v) for v in c.net_force_world_n],
+            "support_count": c.support_count, "support_armed": c.support_armed}
     return out
 
 
 def _cmd_from(d: dict[str, Any]) -> Command:
-    x, y, z = (_dec(v) for v in d["net_tangential_world_n"])
+    x, y, z = (_dec(v) for v in d["net_force_world_n"])
     floats = {name: _dec(d[name]) for name in _COMMAND_FLOATS}
     return Command(grasp_type=GraspType(d["grasp_type"]), mode=Mode(d["mode"]),
                    hold=None if d["hold"] is None else Hold(d["hold"]),
-                   net_tangential_world_n=(x, y, z), support_count=int(d["support_count"]),
+                   net_force_world_n=(x, y, z), support_count=int(d["support_count"]),
+                   support_armed=bool(d["support_armed"]),
                    **floats)
 
 
@@ -191,11 +193,11 @@ class Run:
 
         A command field (``grasp_size_m``, ``normal_hat_n``, ``tangential_hat_n``,
         ``f_min_n``, ``f_max_n``, ``angle_to_gravity_rad``: (N,);
-        ``net_tangential_world_n``: (N, 3)) or an observation field (``normal_n`` (N, 5),
+        ``net_force_world_n``: (N, 3)) or an observation field (``normal_n`` (N, 5),
         ``tangential_n`` (N, 5, 3), ``pad_rotations`` (N, 5, 3, 3), ``hand_orientation``
         (N, 3, 3), ``dt_s`` (N,)).
         """
-        if name in _COMMAND_FLOATS or name == "net_tangential_world_n":
+        if name in _COMMAND_FLOATS or name == "net_force_world_n":
             rows: list[Any] = [getattr(c, name) for c in self.commands]
         elif name in _OBSERVATION_FIELDS:
             rows = [getattr(o, name) for o in self.observations]

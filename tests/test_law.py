@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -114,8 +115,12 @@ def test_the_band_edges_decide_the_update(
     fn = (target - (1 - PARAMS.alpha_normal) * state.normal_hat_n) / PARAMS.alpha_normal
     placed = Observation(np.full(5, fn), obs.tangential_n, obs.pad_rotations,
                          obs.hand_orientation, obs.dt_s)
-    fn_hat = _filtered(state, placed)[0]
     _, cmd = step(state, placed, PARAMS)
+    assert (cmd.normal_hat_n, cmd.f_min_n, cmd.f_max_n) == pytest.approx(
+        (_filtered(state, placed)[0], f_min, f_max), abs=1e-12)
+    # At an edge the two roundings of the same sum may differ in the last bit: classify by
+    # the values the law itself reports, so the check is exact.
+    fn_hat, f_min, f_max = cmd.normal_hat_n, cmd.f_min_n, cmd.f_max_n
     if fn_hat < f_min:
         expected = _clamp(state.grasp_size_m - PARAMS.k_grasp_m_per_n * (f_min - fn_hat))
     elif fn_hat > f_max:
@@ -168,8 +173,14 @@ def loads(draw: st.DrawFn, upward: bool) -> Observation:
     world = np.column_stack((slope.reshape(5, 2) * vertical[:, None], vertical))
     world[:, 2] *= 1.0 if upward else -1.0
     pad_loads = np.einsum("fji,fj->fi", pads, world @ hand)  # world -> hand base -> pad
-    normal = np.array(draw(st.lists(st.floats(0.0, 20.0), min_size=5, max_size=5)))
-    return Observation(normal, pad_loads, pads, hand, 0.02)
+    # A squeeze adds equal and opposite loads that cancel in the sum: thumb against index.
+    squeeze = draw(st.floats(0.0, 20.0)) * hand.T @ np.array([1.0, 0.0, 0.0])
+    pad_loads[0] += pads[0].T @ squeeze
+    pad_loads[1] -= pads[1].T @ squeeze
+    normal = -pad_loads[:, 0]  # compression pushes the pad along its -x
+    tangential = pad_loads.copy()
+    tangential[:, 0] = 0.0
+    return Observation(normal, tangential, pads, hand, 0.02)
 
 
 @settings(max_examples=30, deadline=None)
@@ -190,13 +201,13 @@ def test_a_sustained_upward_push_releases_within_the_debounce_count(
     state: ControllerState, data: st.DataObject
 ) -> None:
     state = ControllerState(Mode.GRASP, state.grasp_type, LOW, state.normal_hat_n,
-                            state.tangential_hat_n, 0)
+                            state.tangential_hat_n, 0, PARAMS.carry_frames)
     modes = []
     for _ in range(PARAMS.support_debounce):
         obs = data.draw(loads(upward=True))
         state, cmd = step(state, obs, PARAMS)
         modes.append(cmd.mode)
-        net = np.array(cmd.net_tangential_world_n)
+        net = np.array(cmd.net_force_world_n)
         assert np.linalg.norm(net) >= PARAMS.support_min_n
         assert cmd.angle_to_gravity_rad > math.pi / 2
     assert modes == [Mode.GRASP] * (PARAMS.support_debounce - 1) + [Mode.RELEASE]
@@ -208,7 +219,7 @@ def test_a_sustained_upward_push_releases_within_the_debounce_count(
 def test_one_gravity_frame_resets_the_debounce(
     state: ControllerState, pushes: list[Observation], pull: Observation
 ) -> None:
-    state = ControllerState(Mode.GRASP, state.grasp_type, LOW)
+    state = ControllerState(Mode.GRASP, state.grasp_type, LOW, carried_count=PARAMS.carry_frames)
     for obs in pushes[: PARAMS.support_debounce - 1]:
         state, _ = step(state, obs, PARAMS)
     state, cmd = step(state, pull, PARAMS)
@@ -219,8 +230,8 @@ def test_a_weak_upward_push_below_the_minimum_never_releases() -> None:
     pads = np.stack([np.eye(3)] * 5)
     tangential = np.zeros((5, 3))
     tangential[:3, 2] = PARAMS.support_min_n / 4  # net 0.75 of the minimum, straight up
-    obs = Observation(np.full(5, 1.0), tangential, pads, np.eye(3), 0.02)
-    state = ControllerState(Mode.GRASP, GraspType.TRIPOD, 0.05)
+    obs = Observation(np.zeros(5), tangential, pads, np.eye(3), 0.02)
+    state = ControllerState(Mode.GRASP, GraspType.TRIPOD, 0.05, carried_count=PARAMS.carry_frames)
     for _ in range(3 * PARAMS.support_debounce):
         state, cmd = step(state, obs, PARAMS)
         assert cmd.mode is Mode.GRASP
@@ -351,3 +362,55 @@ def test_release_opens_fully_and_then_reports_open() -> None:
     assert (cmd.mode, cmd.grasp_size_m) == (Mode.OPEN, HIGH)
     assert np.diff(sizes)[:-1] == pytest.approx(PARAMS.k_release_m_per_n * 10.0)
     assert abs(len(sizes) - 1 - (HIGH - LOW) / (PARAMS.k_release_m_per_n * 10.0)) <= 1
+
+
+@settings(max_examples=30, deadline=None)
+@given(states(Mode.GRASP), st.lists(loads(upward=True), min_size=1, max_size=30))
+def test_a_push_before_the_object_was_carried_never_releases(
+    state: ControllerState, run: list[Observation]
+) -> None:
+    """An object still on the table (or nudged while closing) is not being set down."""
+    state = replace(state, carried_count=0)
+    for obs in run:
+        state, cmd = step(state, obs, PARAMS)
+        assert cmd.mode is Mode.GRASP and not cmd.support_armed
+
+
+@settings(max_examples=30, deadline=None)
+@given(states(Mode.GRASP), st.data())
+def test_carrying_arms_support_detection_after_carry_frames(
+    state: ControllerState, data: st.DataObject
+) -> None:
+    state = replace(state, carried_count=0, support_count=0)
+    armed = []
+    for _ in range(PARAMS.carry_frames):
+        state, cmd = step(state, data.draw(loads(upward=False)), PARAMS)
+        armed.append(cmd.support_armed)
+    assert armed == [False] * (PARAMS.carry_frames - 1) + [True]
+    for _ in range(PARAMS.support_debounce):
+        state, cmd = step(state, data.draw(loads(upward=True)), PARAMS)
+    assert cmd.mode is Mode.RELEASE
+
+
+def test_the_paper_tangential_sum_is_a_setting() -> None:
+    """Squeezing pads that face each other off-axis: the tangential sum sees a phantom load."""
+    tilt = math.radians(30)
+    c, s = math.cos(tilt), math.sin(tilt)
+    # Thumb pad normal tilted 30 degrees from +y; index pad normal along -y (hand = world).
+    thumb = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.array(
+        [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    index = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    pads = np.stack([thumb, index, index, np.eye(3), np.eye(3)])
+    squeeze = np.array([0.0, 4.0, 0.0])  # the object pushes the thumb pad along +y ...
+    loads = np.zeros((5, 3))
+    loads[0] = thumb.T @ squeeze
+    loads[1] = index.T @ -squeeze  # ... and the index pad along -y: no net load at all
+    normal = -loads[:, 0]
+    tangential = loads.copy()
+    tangential[:, 0] = 0.0
+    obs = Observation(normal, tangential, pads, np.eye(3), 0.02)
+    state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.05)
+    _, total = step(state, obs, PARAMS)
+    _, paper = step(state, obs, PARAMS.model_copy(update={"support_force": "tangential"}))
+    assert np.linalg.norm(total.net_force_world_n) == pytest.approx(0.0, abs=1e-9)
+    assert np.linalg.norm(paper.net_force_world_n) == pytest.approx(4.0 * s, rel=1e-9)

@@ -44,7 +44,10 @@ from synergy.kinematics import fingertip_frames, grasp_size
 
 #: Faster closing than the defaults so a grasp takes about a second of 50 Hz frames;
 #: loop gain K * stiffness = 0.004 * 150 = 0.6 < 1.
-PARAMS = ControllerParams(k_grasp_m_per_n=0.004, force_offset_n=0.25, support_debounce=4)
+#: The scripted object puts its load in the pad planes and presses every pad alike, the
+#: paper's idealised contact, so the paper's tangential support test is the one to use.
+PARAMS = ControllerParams(k_grasp_m_per_n=0.004, force_offset_n=0.25, support_debounce=4,
+                          support_force="tangential")
 STIFFNESS_N_PER_M = 150.0
 WIDTH_M = 0.10
 ACTIVE = (0, 1, 2)
@@ -170,6 +173,10 @@ def test_an_upward_push_releases(rig: Rig, decoder: PostureDecoder) -> None:
     with GraspLoop(hand, sensors, decoder, FixedArmPose(), params=PARAMS) as loop:
         loop.grasp("tripod")
         held = _settle(loop)[-1]
+        scripted.set_load(np.array([0.0, 0.0, -0.5]))  # lifted: the weight pulls down
+        carried: list[Command] = []
+        loop.run(max_cycles=PARAMS.carry_frames + 3, until=_recorder(carried))
+        assert carried[-1].support_armed and carried[-1].mode is Mode.GRASP
         closed_goal = virtual.servo(IDS["index_flexion"]).registers.read(30, 2)
         scripted.set_load(np.array([0.0, 0.0, 1.0]))  # a person pushes the object up
         seen: list[Command] = []

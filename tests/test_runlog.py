@@ -77,7 +77,7 @@ def test_a_recorded_run_reads_back_and_replays_bit_for_bit(run: list[Observation
         assert [o.request for o in back.observations] == [o.request for o in run]
         assert [o.grasp_type for o in back.observations] == [o.grasp_type for o in run]
         assert back.array("grasp_size_m").shape == (len(run),)
-        assert back.array("net_tangential_world_n").shape == (len(run), 3)
+        assert back.array("net_force_world_n").shape == (len(run), 3)
         assert np.array_equal(back.latency_s, 1e-4 * np.arange(len(run)))
         assert np.array_equal(back.time_s, 0.02 * np.arange(len(run)))
 
