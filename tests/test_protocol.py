@@ -556,7 +556,11 @@ def sent_by_robotis(device: PtyEndpoint, port: Any) -> bytes:
             return data
 
 
-SDK = settings(max_examples=25, suppress_health_check=[HealthCheck.function_scoped_fixture])
+SDK = settings(
+    max_examples=25,
+    deadline=None,  # a pty round trip on a loaded machine can take longer than 200 ms
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 # ROBOTIS's Python SDK drops its own byte stuffing on send (txPacket ignores what addStuffing
 # returns), so byte-for-byte comparisons of what it sends use data without FF FF FD.
 plain_payload = st.binary(min_size=1, max_size=40)
