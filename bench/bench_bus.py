@@ -82,7 +82,10 @@ def measure(
     return rates, cpus
 
 
-def ours_bus(port: str) -> tuple[Callable[[], None], Callable[[], None]]:
+Driver = tuple[Callable[[], None], Callable[[], None], Callable[[], str]]
+
+
+def ours_bus(port: str) -> Driver:
     bus = Bus(port)
     goal = {id: {"goal_position": 2048, "goal_speed": 0} for id in IDS}
 
@@ -90,10 +93,10 @@ def ours_bus(port: str) -> tuple[Callable[[], None], Callable[[], None]]:
         bus.sync_read(IDS, STATE)
         bus.sync_write(GOAL, goal)
 
-    return cycle, bus.close
+    return cycle, bus.close, lambda: _bus_trouble(bus)
 
 
-def ours_hand(port: str) -> tuple[Callable[[], None], Callable[[], None]]:
+def ours_hand(port: str) -> Driver:
     hand = RH8D.open(port)
     targets = dict.fromkeys(hand.joint_names, 0.0)
 
@@ -101,11 +104,19 @@ def ours_hand(port: str) -> tuple[Callable[[], None], Callable[[], None]]:
         hand.read_state()
         hand.command(targets)
 
-    return cycle, hand.bus.close
+    return cycle, hand.bus.close, lambda: _bus_trouble(hand.bus)
 
 
-def reference(port: str) -> tuple[Callable[[], None], Callable[[], None]]:
-    """The same packets with ROBOTIS's SDK, every register of the block read with getData."""
+def _bus_trouble(bus: Bus) -> str:
+    stats = bus.stats
+    return f"{stats.retries} retries, {stats.failed} failed"
+
+
+def reference(port: str) -> Driver:
+    """The same packets with ROBOTIS's SDK, every register of the block read with getData.
+
+    A failed transaction is counted (and the cycle goes on), as a control loop would.
+    """
     handler = dxl.PortHandler(port)
     if not (handler.openPort() and handler.setBaudRate(1_000_000)):
         raise RuntimeError(f"dynamixel_sdk cannot open {port}")
@@ -116,20 +127,22 @@ def reference(port: str) -> tuple[Callable[[], None], Callable[[], None]]:
         reader.addParam(id)
     fields = [(r.address, r.size) for r in STATE.registers]
     data = [0x00, 0x08, 0x00, 0x00]  # goal 2048, speed 0
+    failed = [0]
 
     def cycle() -> None:
-        if reader.txRxPacket() != dxl.COMM_SUCCESS:
-            raise RuntimeError("dynamixel_sdk sync read failed")
-        for id in IDS:
-            for address, size in fields:
-                reader.getData(id, address, size)
+        if reader.txRxPacket() == dxl.COMM_SUCCESS:
+            for id in IDS:
+                for address, size in fields:
+                    reader.getData(id, address, size)
+        else:
+            failed[0] += 1
         writer.clearParam()
         for id in IDS:
             writer.addParam(id, data)
         if writer.txPacket() != dxl.COMM_SUCCESS:
-            raise RuntimeError("dynamixel_sdk sync write failed")
+            failed[0] += 1
 
-    return cycle, handler.closePort
+    return cycle, handler.closePort, lambda: f"{failed[0]} failed"
 
 
 def spread(values: list[float], scale: float, fmt: str) -> str:
@@ -147,11 +160,12 @@ def main() -> None:
         with sim(paced) as port:
             with Bus(port) as probe:
                 delay_s = 2e-6 * max(probe.read(id, RETURN_DELAY) for id in IDS)
-            results = {}
+            results, trouble = {}, {}
             for name, make in drivers.items():
-                cycle, close = make(port)
+                cycle, close, report = make(port)
                 try:
                     results[name] = measure(cycle, args.runs, args.seconds)
+                    trouble[name] = report()
                 finally:
                     close()
         title = "paced at 1 Mbps" if paced else "unpaced"
@@ -161,7 +175,7 @@ def main() -> None:
             print(f"  wire limit: {limit:.1f} cycles/s")
         for name, (rates, cpus) in results.items():
             print(f"  {name:14s} {spread(rates, 1, '7.1f')} cycles/s   "
-                  f"{spread(cpus, 1e6, '7.1f')} us CPU/cycle")
+                  f"{spread(cpus, 1e6, '7.1f')} us CPU/cycle   ({trouble[name]})")
         ours_rate = statistics.median(results["rh8d.bus.Bus"][0])
         ours_cpu = statistics.median(results["rh8d.bus.Bus"][1])
         ref_rate = statistics.median(results["dynamixel_sdk"][0])

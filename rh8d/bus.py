@@ -31,9 +31,10 @@ Only Protocol 2.0 is implemented; ``protocol_version`` is a setting so that 1.0 
 from __future__ import annotations
 
 import copy
+import struct
 import threading
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, NoReturn
 
@@ -66,6 +67,9 @@ BITS_PER_BYTE = 10  # 8N1
 _PREFIX = 7  # header, id, two length bytes
 _STATUS_OVERHEAD = 11  # prefix, instruction, error, CRC
 _DRAIN_LIMIT_S = 0.25
+_COMPILED_LIMIT = 64
+_STRUCT_CODE = {(1, False): "B", (1, True): "b", (2, False): "H", (2, True): "h",
+                (4, False): "I", (4, True): "i"}
 
 
 def device_name(id: int) -> str | None:
@@ -160,6 +164,7 @@ class Bus:
         self._stats = BusStats()
         self._rx = bytearray()
         self._decoder = Decoder()
+        self._compiled: dict[int, tuple[Block, Callable[[bytes], dict[str, int]]]] = {}
 
     # Statistics and life cycle.
 
@@ -210,11 +215,11 @@ class Bus:
         self, id: int, registers: Iterable[Register] | Block, *, alerts: bool = True
     ) -> dict[str, int]:
         """Several registers of one device with one READ of the block that spans them."""
-        block = _plan(registers)
+        block, extract = self._extractor(registers)
         (packet,) = self._transact(
             encode_read(id, block.address, block.length), [(id, block.length)], alerts=alerts
         )
-        return block.extract(packet.params)
+        return extract(packet.params)
 
     def write(self, id: int, register: Register, value: int, *, alerts: bool = True) -> None:
         """Write one register (a multi-byte one in one piece). No reply from BROADCAST_ID."""
@@ -236,13 +241,13 @@ class Bus:
         ``registers`` may be a planned :class:`~rh8d.control_table.Block` (planned once, read
         every cycle).
         """
-        block = _plan(registers)
+        block, extract = self._extractor(registers)
         packets = self._transact(
             encode_sync_read(ids, block.address, block.length),
             [(id, block.length) for id in ids],
             alerts=alerts,
         )
-        return {p.id: block.extract(p.params) for p in packets}
+        return {p.id: extract(p.params) for p in packets}
 
     def sync_write(
         self, registers: Iterable[Register] | Block, values: Mapping[int, Mapping[str, int]]
@@ -285,6 +290,20 @@ class Bus:
         """CLEAR: option 0x01 resets the multi-turn position; 0x02 clears hardware errors."""
         replies = [] if id == BROADCAST_ID else [(id, 0)]
         self._transact(encode_clear(id, option), replies, alerts=False)
+
+    def _extractor(
+        self, registers: Iterable[Register] | Block
+    ) -> tuple[Block, Callable[[bytes], dict[str, int]]]:
+        """The block and its decoder; a Block passed in is compiled once and kept."""
+        if not isinstance(registers, Block):
+            block = plan_block(registers)
+            return block, block.extract
+        cached = self._compiled.get(id(registers))
+        if cached is None or cached[0] is not registers:
+            if len(self._compiled) >= _COMPILED_LIMIT:
+                self._compiled.clear()
+            cached = self._compiled[id(registers)] = (registers, compile_extract(registers))
+        return cached
 
     # The transaction.
 
@@ -362,17 +381,17 @@ class Bus:
         return packets
 
     def _await_wire(self, replies: Sequence[tuple[int, int]], deadline: float) -> None:
-        """Collect ``replies`` and the next prefix with one read, after sleeping while they
-        cross the wire if they come at wire speed (none is in yet).
+        """Collect ``replies`` with one read, after sleeping while they cross the wire if
+        they come at wire speed (none is in yet).
 
         The bytes read are the least those replies can be, so nothing past them is taken.
         One wake-up instead of one per reply; the reply after them is read on its own, so
         these are decoded while it is still on its way.
         """
         size = sum(_STATUS_OVERHEAD + n for _, n in replies)
-        if not self._rx and not self._port.in_waiting:
+        if not (self._rx or self._port.in_waiting):
             time.sleep(size * self._byte_s)
-        self._fill(size + _PREFIX, 0, deadline, replies[0][0])
+        self._fill(size, 0, deadline, replies[0][0])
 
     def _missing(self, ids: list[int], detail: str = "") -> NoReturn:
         for id in ids:
@@ -456,6 +475,30 @@ class Bus:
 def _max_stuffed(length: int) -> int:
     """The most a status body with ``length`` data bytes can stuff to, minus the fixed 2."""
     return length + (length + 2) // 3
+
+
+def compile_extract(block: Block) -> Callable[[bytes], dict[str, int]]:
+    """``block.extract`` as one ``struct.unpack``: the same values, several times faster.
+
+    Overlapping registers cannot be one struct; such a block keeps ``block.extract``.
+    """
+    fields = sorted(block.registers, key=lambda r: r.address)
+    layout, at = ["<"], block.address
+    for register in fields:
+        if register.address < at:
+            return block.extract
+        layout.append(f"{register.address - at}x{_STRUCT_CODE[register.size, register.signed]}")
+        at = register.end
+    layout.append(f"{block.address + block.length - at}x")
+    unpack = struct.Struct("".join(layout)).unpack
+    names = tuple(r.name for r in fields)
+
+    def extract(data: bytes) -> dict[str, int]:
+        if len(data) != block.length:
+            raise ValueError(f"block at {block.address} is {block.length} bytes, got {len(data)}")
+        return dict(zip(names, unpack(data), strict=True))
+
+    return extract
 
 
 def _plan(registers: Iterable[Register] | Block) -> Block:

@@ -8,14 +8,17 @@ from pathlib import Path
 
 import pytest
 import serial
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from rh8d.bus import Bus, device_name
+from rh8d.bus import Bus, compile_extract, device_name
 from rh8d.control_table import (
     ACTUATOR,
     ACTUATOR_MODEL_NUMBER,
     ACTUATOR_STATE_BLOCK,
     MAIN_BOARD,
     MAIN_BOARD_MODEL_NUMBER,
+    plan_block,
 )
 from rh8d.errors import CrcError, HardwareFault
 from rh8d.latency import LatencyTimerWarning, check_latency, fix_command, usb_serial_name
@@ -233,3 +236,14 @@ def test_only_usb_serial_ports_are_checked(tmp_path: Path) -> None:
     assert usb_serial_name(str(link)) == "ttyUSB3"
     assert usb_serial_name("/dev/pts/4") is None
     assert check_latency("/dev/pts/4") is None
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_compiled_extract_equals_the_control_tables(data: st.DataObject) -> None:
+    registers = data.draw(st.lists(st.sampled_from(list(A.values())), min_size=1, unique=True))
+    block = plan_block(registers)
+    raw = data.draw(st.binary(min_size=block.length, max_size=block.length))
+    assert compile_extract(block)(raw) == block.extract(raw)
+    with pytest.raises(ValueError):
+        compile_extract(block)(raw + b"\x00")
