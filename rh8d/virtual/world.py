@@ -398,7 +398,7 @@ class World:
                 self._coupled.append((self._qpos_adr(f"{finger}_{part}"), leader, coef))
         self._push = np.zeros(3)
         self._hold: tuple[FloatArray, float] | None = None
-        self._ramp: tuple[FloatArray, FloatArray, int, int] | None = None
+        self._ramp: tuple[FloatArray, int] | None = None  # the targets per step, steps done
         mujoco.mj_forward(m, self.data)
 
     def _qpos_adr(self, joint: str) -> int:
@@ -460,14 +460,15 @@ class World:
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` steps of ``TIMESTEP_S``."""
-        if self._hold is None and self._ramp is None:
-            self._apply_person_force()
-            mujoco.mj_step(self.model, self.data, nstep=n)
-            return
-        for _ in range(n):  # per step from Python only while something changes per step
-            self._apply_person_force()
+        done = 0
+        while done < n and (self._hold is not None or self._ramp is not None):
+            self._apply_person_force()  # per step from Python only while something changes
             self._advance_ramp()
             mujoco.mj_step(self.model, self.data)
+            done += 1
+        if done < n:
+            self._apply_person_force()
+            mujoco.mj_step(self.model, self.data, nstep=n - done)
 
     def set_actuator_targets(self, q8: Vec, ramp_s: float = 0.0) -> None:
         """Position targets of the eight actuators in radians (clipped to their ranges).
@@ -483,16 +484,17 @@ class World:
         if steps <= 1 or np.array_equal(q, self.data.ctrl):
             self._ramp = None
             self.data.ctrl[:] = q
-        else:
-            self._ramp = (np.array(self.data.ctrl), q, steps, 0)
+        else:  # every step's targets at once: stepping then only copies a row
+            start = np.array(self.data.ctrl)
+            fractions = np.arange(1, steps + 1) / steps
+            self._ramp = (start + (q - start) * fractions[:, None], 0)
 
     def _advance_ramp(self) -> None:
         if self._ramp is None:
             return
-        start, end, steps, done = self._ramp
-        done += 1
-        self.data.ctrl[:] = start + (end - start) * (done / steps)
-        self._ramp = None if done >= steps else (start, end, steps, done)
+        rows, done = self._ramp
+        self.data.ctrl[:] = rows[done]
+        self._ramp = None if done + 1 >= len(rows) else (rows, done + 1)
 
     def actuator_targets(self) -> FloatArray:
         return np.array(self.data.ctrl)
