@@ -31,24 +31,33 @@ from rh8d.calibration import Calibration
 from rh8d.description import ACTUATORS
 from rh8d.virtual.plant import (
     NO_LOAD_SPEED_TICKS_S,
+    TICK_MAX,
     ServoCommand,
     ServoReading,
     ThermalModel,
 )
-from rh8d.virtual.world import STALL_CURRENT_MA, FloatArray, World
+from rh8d.virtual.world import STALL_CURRENT_MA, FloatArray, World, WorldError
 
 
 class PhysicsPlant:
-    """Eight servos whose motion is the world's: commanded in ticks, simulated in radians."""
+    """Eight servos whose motion is the world's: commanded in ticks, simulated in radians.
+
+    The clock calls :meth:`advance` for every servo update, so the work is done on arrays of
+    all eight: the goal registers become arrays only when a command changes, and the
+    readings are converted in one pass.
+    """
 
     def __init__(self, world: World, calibration: Calibration | None = None) -> None:
         self.world = world
         cal = calibration or Calibration.model_validate({})
         joints = [cal.joints[name] for name in ACTUATORS]
+        self._lower_rad = np.array([j.lower_rad for j in joints])
+        self._upper_rad = np.array([j.upper_rad for j in joints])
+        self._tick_at_lower = np.array([j.tick_at_lower for j in joints], dtype=np.float64)
         self._rad_per_tick = np.array([j.rad_per_tick for j in joints])
-        self._joints = joints
         self._speed_unit_ticks_s = cal.speed_unit_ticks_s
         self._commands: list[ServoCommand | None] = [None] * len(ACTUATORS)
+        self._plan_commands()
         self._thermal = [ThermalModel() for _ in ACTUATORS]
         self.sync()
 
@@ -59,25 +68,40 @@ class PhysicsPlant:
 
     def command(self, index: int, command: ServoCommand) -> None:
         """Actuator ``index``'s goal registers; applied at the next :meth:`advance`."""
-        self._commands[index] = command
+        if command != self._commands[index]:
+            self._commands[index] = command
+            self._planned = False
+
+    def _plan_commands(self) -> None:
+        """The commands as arrays: torque on, goal (rad), top setpoint speed (rad/s), effort."""
+        n = len(ACTUATORS)
+        enabled, ticks, top, effort = np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n), np.zeros(n)
+        for i, cmd in enumerate(self._commands):
+            if cmd is not None and cmd.torque_enabled:
+                enabled[i] = True
+                ticks[i] = cmd.goal_ticks
+                top[i] = min(cmd.speed_raw * self._speed_unit_ticks_s or math.inf,
+                             NO_LOAD_SPEED_TICKS_S)
+                effort[i] = min(cmd.effort_cap_ma / STALL_CURRENT_MA, 1.0)
+        self._enabled = enabled
+        self._goal_rad = self._lower_rad + (ticks - self._tick_at_lower) * self._rad_per_tick
+        self._reach_rad_s = top * np.abs(self._rad_per_tick)
+        self._effort = effort
+        self._planned = True
 
     def advance(self, dt: float) -> None:
         """Move the targets ``dt`` along their speed profiles, then read the world."""
-        position = self.world.actuator_positions()
-        effort = np.zeros(len(ACTUATORS))
-        for i, cmd in enumerate(self._commands):
-            if cmd is None or not cmd.torque_enabled:
-                self._setpoint[i] = position[i]
-                continue
-            effort[i] = min(cmd.effort_cap_ma / STALL_CURRENT_MA, 1.0)
-            goal = self._joints[i].to_rad(cmd.goal_ticks)
-            top = min(cmd.speed_raw * self._speed_unit_ticks_s or math.inf, NO_LOAD_SPEED_TICKS_S)
-            reach = top * abs(self._rad_per_tick[i]) * dt
-            self._setpoint[i] += float(np.clip(goal - self._setpoint[i], -reach, reach))
-        if not np.array_equal(effort * self.world.stall_torques(),
-                              self.world.actuator_force_limits()):
-            self.world.set_effort_fractions(effort)  # only on a change: it is not free
-        self.world.set_actuator_targets(self._setpoint, ramp_s=dt)
+        if not self._planned:
+            self._plan_commands()
+        world = self.world
+        reach = self._reach_rad_s * dt
+        moved = self._setpoint + np.minimum(np.maximum(self._goal_rad - self._setpoint, -reach),
+                                            reach)
+        self._setpoint = np.where(self._enabled, moved, world.actuator_positions())
+        if not np.array_equal(self._effort * world.stall_torques(),
+                              world.actuator_force_limits()):
+            world.set_effort_fractions(self._effort)  # only on a change: it is not free
+        world.set_actuator_targets(self._setpoint, ramp_s=dt)
         self._readings = self._read(dt)
 
     def reading(self, index: int) -> ServoReading:
@@ -85,18 +109,25 @@ class PhysicsPlant:
         return self._readings[index]
 
     def _read(self, dt: float) -> list[ServoReading]:
+        """All eight readings in wire units; a diverged world is an error, never a value."""
         world = self.world
+        position = world.actuator_positions()
         current = world.actuator_forces() / world.stall_torques() * STALL_CURRENT_MA
         speed = world.actuator_velocities() / self._rad_per_tick / self._speed_unit_ticks_s
-        position = world.actuator_positions()
+        if not np.isfinite(position + current + speed).all():  # a NaN or inf in any of them
+            raise WorldError(f"the physics diverged: positions {position}, speeds {speed}, "
+                             f"currents {current} (mA)")
+        angle = np.minimum(np.maximum(position, self._lower_rad), self._upper_rad)
+        ticks = np.rint(self._tick_at_lower + (angle - self._lower_rad) / self._rad_per_tick)
+        ticks = np.minimum(np.maximum(ticks, 0), TICK_MAX)
+        temperature = [round(thermal.advance(i, dt))
+                       for thermal, i in zip(self._thermal, current.tolist(), strict=True)]
         return [
-            ServoReading(
-                position_ticks=joint.to_ticks(float(position[i])),
-                speed_raw=round(float(speed[i])),
-                current_ma=round(float(current[i])),
-                temperature_c=round(thermal.advance(float(current[i]), dt)),
-            )
-            for i, (joint, thermal) in enumerate(zip(self._joints, self._thermal, strict=True))
+            ServoReading(*reading)
+            for reading in zip(ticks.astype(np.int64).tolist(),
+                               np.rint(speed).astype(np.int64).tolist(),
+                               np.rint(current).astype(np.int64).tolist(), temperature,
+                               strict=True)
         ]
 
 

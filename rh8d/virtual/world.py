@@ -112,7 +112,7 @@ ACTUATED_JOINTS: tuple[str, ...] = tuple(_actuated_joint(a) for a in desc.ACTUAT
 
 
 class WorldError(ValueError):
-    """A bad argument to the world (shape, non-finite value, unknown name)."""
+    """A bad argument to the world (shape, non-finite value, unknown name), or diverged physics."""
 
 
 def quat_from_rpy(rpy: Sequence[float]) -> FloatArray:
