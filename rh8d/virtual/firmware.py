@@ -360,6 +360,8 @@ class ActuatorFirmware(Firmware):
         self._current_limit = fields["current_limit"].address
         self._command_key: tuple[int, ...] = ()
         self._command = ServoCommand(0, 0, False, 0, 0)
+        self._settled_reading: ServoReading | None = None
+        self._settled_memory = b""
         self.update(initial, 0.0)
         self.registers.set("goal_position", initial.position_ticks)
 
@@ -420,13 +422,17 @@ class ActuatorFirmware(Firmware):
         """Store the plant's readings after ``dt`` seconds and apply the protection rules.
 
         This runs every clock tick for every servo, so it packs bytes directly at addresses
-        taken from the register table once (checked against it at import).
+        taken from the register table once (checked against it at import), and it does
+        nothing when it would change nothing: the same reading into the same registers with
+        no overload pending (the update is a fixed point then, whatever ``dt``).
         """
-        position, speed, current, temperature = reading
-        speed = min(max(speed, -_INT16), _INT16 - 1)
-        current = min(max(current, -_INT16), _INT16 - 1)
         with self.registers.lock:
             mem = self.registers.memory
+            if reading == self._settled_reading and mem == self._settled_memory:
+                return
+            position, speed, current, temperature = reading
+            speed = min(max(speed, -_INT16), _INT16 - 1)
+            current = min(max(current, -_INT16), _INT16 - 1)
             a = _A
             _POSITION_SPEED.pack_into(mem, a.present_position, min(max(position, 0), 0xFFFF), speed)
             _S16.pack_into(mem, a.present_current, current)
@@ -447,6 +453,9 @@ class ActuatorFirmware(Firmware):
             faults &= mem[a.shutdown]
             if faults:
                 self.raise_alert(faults)
+            settled = self._overload == 0.0 and not saturated
+            self._settled_reading = reading if settled else None
+            self._settled_memory = bytes(mem) if settled else b""
 
 
 class _Addresses:
