@@ -164,7 +164,7 @@ class Bus:
         self._stats = BusStats()
         self._rx = bytearray()
         self._decoder = Decoder()
-        self._compiled: dict[int, tuple[Block, Callable[[bytes], dict[str, int]]]] = {}
+        self._compiled: dict[int, BlockCodec] = {}
 
     # Statistics and life cycle.
 
@@ -215,7 +215,7 @@ class Bus:
         self, id: int, registers: Iterable[Register] | Block, *, alerts: bool = True
     ) -> dict[str, int]:
         """Several registers of one device with one READ of the block that spans them."""
-        block, extract = self._extractor(registers)
+        block, extract, _ = self._codec(registers)
         (packet,) = self._transact(
             encode_read(id, block.address, block.length), [(id, block.length)], alerts=alerts
         )
@@ -241,7 +241,7 @@ class Bus:
         ``registers`` may be a planned :class:`~rh8d.control_table.Block` (planned once, read
         every cycle).
         """
-        block, extract = self._extractor(registers)
+        block, extract, _ = self._codec(registers)
         packets = self._transact(
             encode_sync_read(ids, block.address, block.length),
             [(id, block.length) for id in ids],
@@ -257,15 +257,15 @@ class Bus:
         ``values`` is ``{id: {register name: value}}``, the shape :meth:`sync_read` returns;
         every id must give every register (ValueError otherwise, and nothing is sent).
         """
-        block = _plan(registers)
-        data = {id: block.pack(regs) for id, regs in values.items()}
+        block, _, pack = self._codec(registers)
+        data = {id: pack(regs) for id, regs in values.items()}
         self._transact(encode_sync_write(block.address, block.length, data), [], alerts=False)
 
     def bulk_read(
         self, requests: Mapping[int, Iterable[Register]], *, alerts: bool = True
     ) -> dict[int, dict[str, int]]:
         """Different registers of several devices with one BULK_READ."""
-        blocks = {id: _plan(regs) for id, regs in requests.items()}
+        blocks = {id: self._codec(regs).block for id, regs in requests.items()}
         items = [(id, b.address, b.length) for id, b in blocks.items()]
         packets = self._transact(
             encode_bulk_read(items), [(id, n) for id, _, n in items], alerts=alerts
@@ -291,18 +291,16 @@ class Bus:
         replies = [] if id == BROADCAST_ID else [(id, 0)]
         self._transact(encode_clear(id, option), replies, alerts=False)
 
-    def _extractor(
-        self, registers: Iterable[Register] | Block
-    ) -> tuple[Block, Callable[[bytes], dict[str, int]]]:
-        """The block and its decoder; a Block passed in is compiled once and kept."""
+    def _codec(self, registers: Iterable[Register] | Block) -> BlockCodec:
+        """The block to read or write; a Block passed in is compiled once and kept."""
         if not isinstance(registers, Block):
             block = plan_block(registers)
-            return block, block.extract
+            return BlockCodec(block, block.extract, block.pack)
         cached = self._compiled.get(id(registers))
-        if cached is None or cached[0] is not registers:
+        if cached is None or cached.block is not registers:
             if len(self._compiled) >= _COMPILED_LIMIT:
                 self._compiled.clear()
-            cached = self._compiled[id(registers)] = (registers, compile_extract(registers))
+            cached = self._compiled[id(registers)] = compile_block(registers)
         return cached
 
     # The transaction.
@@ -477,32 +475,51 @@ def _max_stuffed(length: int) -> int:
     return length + (length + 2) // 3
 
 
-def compile_extract(block: Block) -> Callable[[bytes], dict[str, int]]:
-    """``block.extract`` as one ``struct.unpack``: the same values, several times faster.
+class BlockCodec(NamedTuple):
+    """A block with its extract and pack, as plain methods or compiled to ``struct`` calls."""
 
-    Overlapping registers cannot be one struct; such a block keeps ``block.extract``.
+    block: Block
+    extract: Callable[[bytes], dict[str, int]]
+    pack: Callable[[Mapping[str, int]], bytes]
+
+
+def compile_block(block: Block) -> BlockCodec:
+    """``block.extract`` and ``block.pack`` as one ``struct`` call each: same results, faster.
+
+    Packing checks names and ranges itself and hands anything unusual to ``block.pack``, so
+    errors are the control table's own. Overlapping registers (no single struct) keep the
+    plain methods; a block with gaps or read-only registers keeps the plain ``pack``.
     """
     fields = sorted(block.registers, key=lambda r: r.address)
-    layout, at = ["<"], block.address
+    layout, at, gaps = ["<"], block.address, False
     for register in fields:
         if register.address < at:
-            return block.extract
+            return BlockCodec(block, block.extract, block.pack)
+        gaps = gaps or register.address > at
         layout.append(f"{register.address - at}x{_STRUCT_CODE[register.size, register.signed]}")
         at = register.end
     layout.append(f"{block.address + block.length - at}x")
-    unpack = struct.Struct("".join(layout)).unpack
+    codec = struct.Struct("".join(layout))
     names = tuple(r.name for r in fields)
+    name_set = frozenset(names)
+    ranges = tuple(r.range for r in fields)
 
     def extract(data: bytes) -> dict[str, int]:
         if len(data) != block.length:
             raise ValueError(f"block at {block.address} is {block.length} bytes, got {len(data)}")
-        return dict(zip(names, unpack(data), strict=True))
+        return dict(zip(names, codec.unpack(data), strict=True))
 
-    return extract
+    def pack(values: Mapping[str, int]) -> bytes:
+        if values.keys() != name_set:
+            return block.pack(values)
+        row = tuple(values[name] for name in names)
+        for value, (low, high) in zip(row, ranges, strict=True):
+            if type(value) is not int or not low <= value <= high:
+                return block.pack(values)
+        return codec.pack(*row)
 
-
-def _plan(registers: Iterable[Register] | Block) -> Block:
-    return registers if isinstance(registers, Block) else plan_block(registers)
+    writable = not gaps and all(r.access == "rw" for r in fields)
+    return BlockCodec(block, extract, pack if writable else block.pack)
 
 
 def _pack(values: Mapping[Register, int]) -> tuple[Block, bytes]:

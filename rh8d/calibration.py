@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+from functools import cached_property
 from pathlib import Path
 from typing import Self
 
@@ -44,7 +45,7 @@ class JointCalibration(BaseModel):
             raise ValueError("tick_at_lower and tick_at_upper must differ")
         return self
 
-    @property
+    @cached_property
     def rad_per_tick(self) -> float:
         """Signed: negative when ticks grow toward the lower limit."""
         return (self.upper_rad - self.lower_rad) / (self.tick_at_upper - self.tick_at_lower)

@@ -104,20 +104,17 @@ class RH8D:
         can always be read; a failed read raises a :class:`~rh8d.errors.BusError`.
         """
         raw = self.bus.sync_read(self._id_list, ACTUATOR_STATE_BLOCK, alerts=False)
-        now = time.monotonic()
-        joints = self.calibration.joints
-        by_name = {name: raw[id] for name, id in self.ids.items()}
-        return HandState(
-            time_s=now,
-            positions_rad={n: joints[n].to_rad(r["present_position"]) for n, r in by_name.items()},
-            goals_rad={n: joints[n].to_rad(r["goal_position"]) for n, r in by_name.items()},
-            speeds_rad_s={n: self.calibration.units_to_speed(n, r["present_speed"])
-                          for n, r in by_name.items()},
-            currents_ma={n: r["present_current"] for n, r in by_name.items()},
-            temperatures_c={n: r["present_temperature"] for n, r in by_name.items()},
-            moving={n: bool(r["moving"]) for n, r in by_name.items()},
-            hardware_errors={n: r["hardware_error"] for n, r in by_name.items()},
-        )
+        state = HandState(time.monotonic(), {}, {}, {}, {}, {}, {}, {})
+        for name, id in self.ids.items():
+            r, joint = raw[id], self.calibration.joints[name]
+            state.positions_rad[name] = joint.to_rad(r["present_position"])
+            state.goals_rad[name] = joint.to_rad(r["goal_position"])
+            state.speeds_rad_s[name] = self.calibration.units_to_speed(name, r["present_speed"])
+            state.currents_ma[name] = r["present_current"]
+            state.temperatures_c[name] = r["present_temperature"]
+            state.moving[name] = bool(r["moving"])
+            state.hardware_errors[name] = r["hardware_error"]
+        return state
 
     def command(self, targets: Mapping[str, float], speed: float | None = None) -> dict[str, float]:
         """Move the named joints to ``targets`` (radians) with one SYNC_WRITE of goal and speed.

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -11,7 +11,7 @@ import serial
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rh8d.bus import Bus, compile_extract, device_name
+from rh8d.bus import Bus, compile_block, device_name
 from rh8d.control_table import (
     ACTUATOR,
     ACTUATOR_MODEL_NUMBER,
@@ -244,6 +244,41 @@ def test_compiled_extract_equals_the_control_tables(data: st.DataObject) -> None
     registers = data.draw(st.lists(st.sampled_from(list(A.values())), min_size=1, unique=True))
     block = plan_block(registers)
     raw = data.draw(st.binary(min_size=block.length, max_size=block.length))
-    assert compile_extract(block)(raw) == block.extract(raw)
+    assert compile_block(block).extract(raw) == block.extract(raw)
     with pytest.raises(ValueError):
-        compile_extract(block)(raw + b"\x00")
+        compile_block(block).extract(raw + b"\x00")
+
+
+_WRITABLE_RUNS = [[A[n] for n in names] for names in (
+    ("goal_position", "goal_speed", "torque_limit"), ("d_gain", "i_gain", "p_gain"),
+    ("overload_threshold",), ("goal_speed", "torque_limit"), ("torque_limit", "present_position"),
+    ("goal_position", "torque_limit"))]  # the last two: read-only and a gap, refused
+
+
+def _outcome(pack: Callable[[dict[str, int]], bytes], values: dict[str, int]) -> object:
+    try:
+        return pack(values)
+    except (ValueError, TypeError) as exc:
+        return type(exc), str(exc)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.data())
+def test_compiled_pack_equals_the_control_tables(data: st.DataObject) -> None:
+    """Same bytes for good values, the same error for bad ones (out of range, missing, extra)."""
+    block = plan_block(data.draw(st.sampled_from(_WRITABLE_RUNS)))
+    names = [r.name for r in block.registers]
+    raw = st.integers(-5, 70000) | st.sampled_from([0, 4095, 1023])
+    values = {n: data.draw(raw) for n in names}
+    if data.draw(st.booleans()):
+        del values[names[0]]
+    if data.draw(st.booleans()):
+        values["moving"] = 1
+    assert _outcome(compile_block(block).pack, values) == _outcome(block.pack, values)
+
+
+def test_only_tiled_writable_blocks_get_a_compiled_pack() -> None:
+    goal = plan_block(_WRITABLE_RUNS[0])
+    assert compile_block(goal).pack != goal.pack
+    for refused in (plan_block(_WRITABLE_RUNS[-2]), plan_block(_WRITABLE_RUNS[-1])):
+        assert compile_block(refused).pack == refused.pack
