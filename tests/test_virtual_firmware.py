@@ -460,6 +460,41 @@ def test_a_write_is_all_or_nothing(address: int, data: bytes) -> None:
         assert changed <= set(range(address, address + len(data))) | {24}  # goal enables torque
 
 
+_READINGS = st.sampled_from([ServoReading(100, 0, 0, 30), ServoReading(100, 0, 1000, 30),
+                              ServoReading(900, 40, 300, 60), ServoReading(900, 0, -1000, 85)])
+_WRITES = st.sampled_from([(24, b"\x00"), (24, b"\x01"), (11, bytes([50])), (11, bytes([90])),
+                           (18, b"\x00"), (18, bytes([36])), (34, u16(200)), (34, u16(1023)),
+                           (71, u16(500)), (47, b"\x00"), (66, bytes([1])), (30, u16(900))])
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(_READINGS, st.none() | _WRITES, st.sampled_from([0.0, 0.01, 0.5])),
+                min_size=1, max_size=30))
+def test_an_update_skipped_as_unchanged_leaves_what_the_full_update_leaves(
+    steps: list[tuple[ServoReading, tuple[int, bytes] | None, float]],
+) -> None:
+    fast, full = _actuator(), _actuator()
+    for reading, write, dt in steps:
+        for fw in (fast, full):
+            if write is not None:
+                fw.write(*write)
+        full._settled_reading = None  # the reference never skips
+        fast.update(reading, dt)
+        full.update(reading, dt)
+        assert fast.registers.memory == full.registers.memory
+
+
+def test_a_limit_lowered_under_a_steady_reading_trips_at_the_next_update() -> None:
+    fw = _actuator()
+    hot = ServoReading(100, 0, 0, 60)
+    fw.update(hot, 0.01)
+    fw.update(hot, 0.01)
+    assert fw.hardware_error() == 0
+    fw.write(11, bytes([50]))  # temperature limit 50 C, below the steady 60 C
+    fw.update(hot, 0.01)
+    assert fw.hardware_error() == HardwareFault.OVERHEATING
+
+
 @settings(max_examples=100, deadline=None)
 @given(
     start=st.integers(0, 4095),
