@@ -516,6 +516,15 @@ def test_plant_current_follows_torque_up_to_the_effort_cap() -> None:
     assert plant.reading(thumb).current_ma == 0
 
 
+def test_a_diverged_world_is_an_error_and_never_a_reading() -> None:
+    plant = PhysicsPlant(World("cotton_ball"))
+    before = [plant.reading(i) for i in range(8)]
+    plant.world.data.qvel[:] = math.nan  # what an exploding contact leaves behind
+    with pytest.raises(WorldError, match="diverged"):
+        plant.advance(0.02)
+    assert [plant.reading(i) for i in range(8)] == before
+
+
 def test_simulation_reset_puts_the_servos_at_the_new_posture() -> None:
     with Simulation("cotton_ball", speed=math.inf) as sim:
         sim.run(0.04)
