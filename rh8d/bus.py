@@ -124,7 +124,8 @@ class Bus:
     """A Protocol 2.0 bus on ``port``: a port name, a pyserial URL, or an open serial object.
 
     A bus opened from a name or URL owns its port and closes it; an object passed in is left
-    open. On a ``ttyUSB`` port the FTDI latency timer is checked (warns above 1 ms).
+    open. On a ``ttyUSB`` port the FTDI latency timer is checked (warns above 1 ms; until it
+    is fixed, pass ``latency_s`` above the timer, e.g. 0.03 for 16 ms, or reads time out).
     """
 
     def __init__(
