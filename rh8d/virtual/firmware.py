@@ -285,13 +285,15 @@ class Firmware:
         assert first is not None and last is not None
         if first.address < address or last.end > end:
             return StatusError.DATA_LENGTH
-        for f in dict.fromkeys(covered):
+        offset = 0  # each covered register once, walking from one to the next
+        while offset < len(data):
+            f = covered[offset]
             assert f is not None
-            offset = f.address - address
             value = int.from_bytes(data[offset : offset + f.size], "little", signed=f.signed)
             low, high = f.range
             if not low <= value <= high:
                 return StatusError.DATA_LIMIT
+            offset += f.size
         return 0
 
     def _apply(self, address: int, data: bytes) -> None:
