@@ -4,10 +4,11 @@
 IDs: right hand main board 30, actuators 31-38; left hand 40 and 41-48, in the order of
 :data:`rh8d.description.ACTUATORS`. Angles go through the :class:`~rh8d.calibration.Calibration`.
 
-Safe state: :meth:`RH8D.close` stops every joint where it is (goal := present position, torque
-left as it was) before closing the port, so nothing keeps moving after a program ends and
-nothing goes limp and drops what it holds. Use :meth:`RH8D.torque` to have torque switched
-off when a block ends.
+Safe state: :meth:`RH8D.close` only closes the port. It writes nothing: goals and torque stay
+as they are, so a hand that holds an object keeps squeezing it (a new goal would take the
+squeeze away and drop it) and no motion is started. Ask for more explicitly: :meth:`RH8D.hold`
+stops every joint where it is (goal := present position), :meth:`RH8D.relax` switches torque
+off (the hand goes limp and lets go), :meth:`RH8D.torque` has torque off when a block ends.
 """
 
 from __future__ import annotations
@@ -171,18 +172,21 @@ class RH8D:
                            (values["capacitive_1"], values["capacitive_2"]))
 
     def hold(self) -> dict[str, float]:
-        """Stop every joint where it is now (goal := present position); the angles held."""
+        """Stop every joint where it is now (goal := present position); the angles held.
+
+        A joint pressing on an object is then at its goal and stops pressing.
+        """
         state = self.read_state()
         return self.command(state.positions_rad)
 
+    def relax(self) -> None:
+        """Switch every actuator's torque off: the hand goes limp and lets go of what it holds."""
+        self.set_torque(False)
+
     def close(self) -> None:
-        """Stop every joint where it is, then close the bus (see the module docstring)."""
-        if self._closed:
-            return
-        self._closed = True
-        try:
-            self.hold()
-        finally:
+        """Close the bus and leave goals and torque as they are (see the module docstring)."""
+        if not self._closed:
+            self._closed = True
             self.bus.close()
 
     def __enter__(self) -> RH8D:

@@ -182,21 +182,47 @@ def test_palm_sensors(rh8d: RH8D, virtual_hand: VirtualHand) -> None:
     assert (palm.ir_distance, palm.capacitive) == (812, (17, 40000))
 
 
-def test_close_stops_every_joint_where_it_is(virtual_hand: VirtualHand) -> None:
-    """The documented safe state: goal := present position, torque left on, port closed."""
+def test_close_leaves_goals_and_torque_as_they_are(virtual_hand: VirtualHand) -> None:
+    """The documented safe state: close() writes nothing, so a held object stays squeezed."""
     hand = RH8D.open(virtual_hand.control_port)
-    hand.command({"index_flexion": 1.57, "wrist_rotation": 1.5}, speed=0.5)
-    time.sleep(0.3)
+    sent = hand.command({"index_flexion": 1.57, "wrist_rotation": 1.5}, speed=0.5)
+    settle(hand)
+    def snapshot(name: str) -> dict[int, int]:
+        return {id: register(virtual_hand, id, name) for id in range(31, 39)}
+
+    goals, torque = snapshot("goal_position"), snapshot("torque_enable")
+    instructions = virtual_hand.bus_stats.instructions
     hand.close()
     hand.close()  # idempotent
-    time.sleep(0.3)
-    for id in range(31, 39):
-        goal = register(virtual_hand, id, "goal_position")
-        assert abs(register(virtual_hand, id, "present_position") - goal) <= 2
-        assert register(virtual_hand, id, "torque_enable") == 1
-    assert 0 < CAL.joints["index_flexion"].to_rad(register(virtual_hand, 36, "goal_position")) < 1.2
+    time.sleep(0.3)  # still moving toward the goals it had
+    assert virtual_hand.bus_stats.instructions == instructions
+    assert snapshot("goal_position") == goals and snapshot("torque_enable") == torque
+    assert CAL.joints["index_flexion"].to_ticks(sent["index_flexion"]) == goals[36]
+    assert torque[31] == torque[36] == 1  # a goal write switched them on; close left them on
     with pytest.raises(serial.SerialException, match="not open"):
         hand.read_state()
+
+
+def test_hold_stops_every_joint_where_it_is(rh8d: RH8D, virtual_hand: VirtualHand) -> None:
+    rh8d.command({"index_flexion": 1.57, "wrist_rotation": 1.5}, speed=0.5)
+    time.sleep(0.3)
+    held = rh8d.hold()
+    time.sleep(0.3)
+    for i, name in enumerate(ACTUATORS):
+        goal = register(virtual_hand, 31 + i, "goal_position")
+        assert goal == CAL.joints[name].to_ticks(held[name])
+        assert abs(register(virtual_hand, 31 + i, "present_position") - goal) <= 2
+    assert 0 < held["index_flexion"] < 1.2  # stopped on the way, not at its target
+    assert all(register(virtual_hand, id, "torque_enable") == 1 for id in range(31, 39))
+
+
+def test_relax_switches_torque_off(rh8d: RH8D, virtual_hand: VirtualHand) -> None:
+    rh8d.command({"index_flexion": 0.5})
+    settle(rh8d)
+    assert register(virtual_hand, 36, "torque_enable") == 1
+    rh8d.relax()
+    settle(rh8d)
+    assert all(register(virtual_hand, id, "torque_enable") == 0 for id in range(31, 39))
 
 
 def test_left_hand_uses_ids_40_to_48() -> None:
