@@ -460,6 +460,37 @@ def test_a_write_is_all_or_nothing(address: int, data: bytes) -> None:
         assert changed <= set(range(address, address + len(data))) | {24}  # goal enables torque
 
 
+@pytest.mark.parametrize(("address", "size", "value"),
+                         [(72, 2, 0), (73, 1, 0), (-1, 1, 0), (30, 0, 0), (30, 2, 0x1_0000),
+                          (30, 2, -0x8001), (47, 1, 256)])
+def test_inspection_refuses_blocks_off_the_table_and_values_that_do_not_fit(
+    address: int, size: int, value: int
+) -> None:
+    regs = _actuator().registers
+    before = bytes(regs.memory)
+    with pytest.raises(ValueError):
+        regs.write(address, size, value)
+    assert bytes(regs.memory) == before  # nothing wrapped, nothing appended
+    if not 0 <= address <= address + size - 1 < regs.size:
+        with pytest.raises(ValueError, match="control table"):
+            regs.read(address, size)
+
+
+def test_inspection_writes_signed_values_in_twos_complement() -> None:
+    regs = _actuator().registers
+    regs.write(68, 2, -5)
+    assert regs.read(68, 2, signed=True) == -5
+    assert regs.read(68, 2) == 0x10000 - 5
+
+
+@pytest.mark.parametrize("bits", [0, 256, -1])
+def test_raise_alert_refuses_bits_that_are_no_fault(hand: VirtualHand, bits: int) -> None:
+    before = bytes(hand.servo(35).registers.memory)
+    with pytest.raises(ValueError, match=r"1\.\.255"):
+        hand.raise_alert(35, bits)
+    assert bytes(hand.servo(35).registers.memory) == before
+
+
 _READINGS = st.sampled_from([ServoReading(100, 0, 0, 30), ServoReading(100, 0, 1000, 30),
                               ServoReading(900, 40, 300, 60), ServoReading(900, 0, -1000, 85)])
 _WRITES = st.sampled_from([(24, b"\x00"), (24, b"\x01"), (11, bytes([50])), (11, bytes([90])),

@@ -160,22 +160,37 @@ class Registers:
             self.set(name, value)
 
     def read(self, address: int, size: int, *, signed: bool = False) -> int:
+        """The ``size`` bytes at ``address`` as one little-endian number."""
         with self.lock:
+            self._check_block(address, size)
             return int.from_bytes(self.memory[address : address + size], "little", signed=signed)
 
     def write(self, address: int, size: int, value: int) -> None:
-        """Store ``value`` (negative ones in two's complement) in ``size`` bytes at ``address``."""
+        """Store ``value`` (negative ones in two's complement) in ``size`` bytes at ``address``.
+
+        A value that does not fit is refused (ValueError), never wrapped into another one.
+        """
+        if not -(1 << (8 * size - 1)) <= value < (1 << 8 * size):
+            raise ValueError(f"value {value} does not fit in {size} bytes")
         with self.lock:
+            self._check_block(address, size)
             self.memory[address : address + size] = (value % (1 << 8 * size)).to_bytes(
                 size, "little"
             )
 
+    def _check_block(self, address: int, size: int) -> None:
+        if not (size >= 1 and address >= 0 and address + size <= self.size):
+            raise ValueError(f"no {size}-byte block at address {address}: the control table "
+                             f"spans addresses 0..{self.size - 1}")
+
     def get(self, name: str) -> int:
+        """Register ``name``'s value (the caller holds the lock)."""
         address, codec = self._slots[name]
         value: int = codec.unpack_from(self.memory, address)[0]
         return value
 
     def set(self, name: str, value: int) -> None:
+        """Set register ``name`` (the caller holds the lock); struct.error if it cannot hold it."""
         address, codec = self._slots[name]
         codec.pack_into(self.memory, address, value)
 
@@ -201,6 +216,7 @@ class Firmware:
 
     @property
     def return_delay_s(self) -> float:
+        """How long the device waits before it replies (register 5), seconds."""
         return self.registers.get("return_delay") * RETURN_DELAY_UNIT_S
 
     def answers(self, instruction: int) -> bool:
@@ -368,6 +384,7 @@ class ActuatorFirmware(Firmware):
         self.registers.set("goal_position", initial.position_ticks)
 
     def hardware_error(self) -> int:
+        """Register 47: the fault bits (0 = none)."""
         return self.registers.memory[self._error]
 
     @property
@@ -401,7 +418,12 @@ class ActuatorFirmware(Firmware):
         self._overload = 0.0
 
     def raise_alert(self, bits: int) -> None:
-        """A hardware fault, as if the servo had detected it: alert on, torque off."""
+        """A hardware fault, as if the servo had detected it: alert on, torque off.
+
+        ``bits`` are register 47 bits (1..255, see :class:`rh8d.errors.HardwareFault`).
+        """
+        if not 1 <= bits <= 0xFF:
+            raise ValueError(f"hardware fault bits must be 1..255 (register 47), got {bits}")
         with self.registers.lock:
             regs = self.registers
             regs.set("hardware_error", regs.get("hardware_error") | bits)
