@@ -280,6 +280,15 @@ def test_object_specs_refuse_impossible_shapes_masses_and_friction(
             make()
 
 
+@pytest.mark.parametrize("field", ["size", "mass_kg", "crush_limit_n"])
+@pytest.mark.parametrize("value", [math.nan, math.inf])
+def test_object_specs_refuse_non_finite_sizes_and_masses(field: str, value: float) -> None:
+    good = {"size": (0.02,), "mass_kg": 0.01, "crush_limit_n": 1.0}
+    bad = {**good, field: (value,) if field == "size" else value}
+    with pytest.raises(ValueError, match="positive"):
+        objects.ObjectSpec("thing", "sphere", friction=0.5, grasps=("pinch",), **bad)  # type: ignore[arg-type]
+
+
 def test_unknown_catalog_object_is_named_in_the_error() -> None:
     with pytest.raises(KeyError, match="catalog has"):
         World("piano")

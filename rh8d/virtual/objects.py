@@ -11,6 +11,7 @@ against the silicone pads; objects get contact priority, so it is the one that c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -36,10 +37,10 @@ class ObjectSpec:
 
     def __post_init__(self) -> None:
         expected = {"box": 3, "cylinder": 2, "sphere": 1}[self.shape]
-        if len(self.size) != expected or min(self.size) <= 0:
+        if len(self.size) != expected or not all(_positive(s) for s in self.size):
             raise ValueError(f"{self.name}: a {self.shape} needs {expected} positive half-sizes")
-        if self.mass_kg <= 0 or self.crush_limit_n <= 0:
-            raise ValueError(f"{self.name}: mass and crush limit must be positive")
+        if not (_positive(self.mass_kg) and _positive(self.crush_limit_n)):
+            raise ValueError(f"{self.name}: mass and crush limit must be positive and finite")
         if not 0.0 < self.friction <= 2.0:
             raise ValueError(f"{self.name}: friction {self.friction} outside (0, 2]")
 
@@ -55,6 +56,11 @@ class ObjectSpec:
             mass_kg=self.mass_kg if mass_kg is None else mass_kg,
             friction=self.friction if friction is None else friction,
         )
+
+
+def _positive(value: float) -> bool:
+    """Finite and above zero (NaN and infinity are not sizes or masses)."""
+    return math.isfinite(value) and value > 0
 
 
 CATALOG: dict[str, ObjectSpec] = {
