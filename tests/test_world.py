@@ -227,6 +227,34 @@ def test_reset_changes_object_mass_and_friction() -> None:
 
 
 @pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"position": (0.0, math.nan, 0.1)}, "finite"), ({"yaw": math.inf}, "yaw"),
+     ({"flange_quat": (0, 0, 0, 0)}, "zero"), ({"flange_pos": (0.0, 0.0)}, "shape"),
+     ({"q8": np.zeros(7)}, "shape"), ({"mass_kg": math.nan}, "positive")],
+)
+def test_a_reset_with_a_bad_argument_leaves_the_world_as_it_was(
+    kwargs: dict[str, object], message: str
+) -> None:
+    world = World("foam_brick")
+    world.set_actuator_targets(TRIPOD_CONTACT)
+    world.step(_steps(0.1))
+    before = (world.time, np.array(world.data.qpos), world.actuator_targets())
+    with pytest.raises(ValueError, match=message):
+        world.reset(**kwargs)  # type: ignore[arg-type]
+    assert world.time == before[0]
+    np.testing.assert_array_equal(world.data.qpos, before[1])
+    np.testing.assert_array_equal(world.actuator_targets(), before[2])
+
+
+def test_a_reset_takes_away_the_added_mass() -> None:
+    world = World("plastic_cup")
+    world.add_mass("plastic_cup", 4 * objects.COIN_MASS_KG)
+    assert world.object_mass() == pytest.approx(0.030)
+    world.reset()
+    assert world.object_mass() == pytest.approx(0.010)
+
+
+@pytest.mark.parametrize(
     ("call", "message"),
     [
         (lambda w: w.set_actuator_targets([0.0] * 7), "shape"),

@@ -399,6 +399,7 @@ class World:
         self._push = np.zeros(3)
         self._hold: tuple[FloatArray, float] | None = None
         self._ramp: tuple[FloatArray, int] | None = None  # the targets per step, steps done
+        self._mass_added = False  # add_mass changed the model: a reset rebuilds it
         mujoco.mj_forward(m, self.data)
 
     def _qpos_adr(self, joint: str) -> int:
@@ -420,11 +421,19 @@ class World:
 
         ``position`` is the object's centre (default: over ``DEFAULT_OBJECT_XY``, resting on
         the table); the hand at the flange pose, its joints at ``q8`` (default: open, wrist
-        centred) and holding there.
+        centred) and holding there. Mass added with :meth:`add_mass` is gone again. A bad
+        argument is a WorldError (or the catalog's ValueError) and leaves the world as it was.
         """
         spec = self.spec if obj is None else get(obj) if isinstance(obj, str) else obj
         spec = spec.with_(mass_kg=mass_kg, friction=friction)
-        if spec != self.spec:
+        pos = (np.array([*DEFAULT_OBJECT_XY, TABLE_TOP_Z + spec.half_height]) if position is None
+               else _as_array(position, (3,), "object position"))
+        if not math.isfinite(yaw):
+            raise WorldError(f"yaw must be a finite angle in radians, got {yaw}")
+        flange = (_as_array(flange_pos, (3,), "flange position"), _unit_quat(flange_quat))
+        q = np.zeros(8) if q8 is None else _as_array(q8, (8,), "q8")
+        # Every argument is checked: from here on nothing fails half-way through.
+        if spec != self.spec or self._mass_added:
             self.spec = spec
             self._build()
         else:
@@ -432,15 +441,12 @@ class World:
             self.set_effort_fractions(np.ones(8))
             self._push = np.zeros(3)
             self._hold = None
-        pos = (np.array([*DEFAULT_OBJECT_XY, TABLE_TOP_Z + spec.half_height]) if position is None
-               else _as_array(position, (3,), "object position"))
         d = self.data
         d.qpos[self._obj_qadr:self._obj_qadr + 3] = pos
         d.qpos[self._obj_qadr + 3:self._obj_qadr + 7] = quat_from_rpy((0.0, 0.0, yaw))
-        self.set_flange_pose(flange_pos, flange_quat)
+        self.set_flange_pose(*flange)
         d.qpos[self._arm_qadr:self._arm_qadr + 3] = d.mocap_pos[self._mocap]
         d.qpos[self._arm_qadr + 3:self._arm_qadr + 7] = d.mocap_quat[self._mocap]
-        q = np.zeros(8) if q8 is None else _as_array(q8, (8,), "q8")
         self.set_actuator_targets(q)
         self._set_hand_joints(d, np.clip(q, self._ctrl_lo, self._ctrl_hi))
         mujoco.mj_forward(self.model, d)
@@ -497,6 +503,7 @@ class World:
         self._ramp = None if done + 1 >= len(rows) else (rows, done + 1)
 
     def actuator_targets(self) -> FloatArray:
+        """The eight position targets the actuators track now, radians."""
         return np.array(self.data.ctrl)
 
     def actuator_positions(self) -> FloatArray:
@@ -656,6 +663,7 @@ class World:
         return np.array(self.data.qvel[self._obj_vadr:self._obj_vadr + 3])
 
     def object_mass(self) -> float:
+        """The object's mass now, kg (its catalog mass plus any added)."""
         return float(self.model.body_mass[self._object_body])
 
     def add_mass(self, name: str, kg: float) -> None:
@@ -667,6 +675,7 @@ class World:
         scale = (self.object_mass() + kg) / self.object_mass()
         m.body_mass[self._object_body] *= scale
         m.body_inertia[self._object_body] *= scale
+        self._mass_added = True
         self._scratch.qpos[:] = self.model.qpos0
         mujoco.mj_setConst(m, self._scratch)
 
