@@ -386,7 +386,6 @@ class World:
         arm = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "arm")
         obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object")
         self._arm_qadr = int(m.jnt_qposadr[arm])
-        self._arm_vadr = int(m.jnt_dofadr[arm])
         self._obj_qadr = int(m.jnt_qposadr[obj])
         self._obj_vadr = int(m.jnt_dofadr[obj])
         # (joint, the proximal joint it follows, coefficient); the little finger follows ring.
