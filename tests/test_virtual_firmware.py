@@ -1,6 +1,7 @@
 # Tests of the virtual servo bus: encoded packets on a real pty, replies checked byte for byte.
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Iterator
@@ -15,6 +16,7 @@ from rh8d.control_table import ACTUATOR_MODEL_NUMBER, MAIN_BOARD_MODEL_NUMBER
 from rh8d.errors import HardwareFault
 from rh8d.protocol import BROADCAST_ID, Decoder, Instruction, StatusError, StatusPacket
 from rh8d.virtual import Faults, VirtualHand
+from rh8d.virtual import hand as virtual_hand
 from rh8d.virtual.firmware import ACTUATOR_DEFAULTS, ActuatorFirmware
 from rh8d.virtual.plant import (
     NO_LOAD_SPEED_TICKS_S,
@@ -409,6 +411,24 @@ def test_faults_refuse_impossible_settings() -> None:
         Faults(bit_flip_rate=1.5)
     with pytest.raises(ValueError, match="reply_delay_s"):
         Faults(reply_delay_s=-1.0)
+    with pytest.raises(ValueError, match="drop_rate"):
+        Faults(drop_rate=math.nan)
+
+
+@pytest.mark.parametrize("baudrate", [0, -9600, math.nan])
+def test_a_bus_speed_that_is_no_speed_is_refused(baudrate: float) -> None:
+    with pytest.raises(ValueError, match="baudrate"):
+        VirtualHand(paced=True, sensors=False, baudrate=baudrate)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("text", ["0", "fast"])
+def test_the_sim_process_refuses_a_bad_baudrate_with_exit_2(
+    text: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit:
+        virtual_hand.main(["--baudrate", text])
+    assert exit.value.code == 2
+    assert "--baudrate" in capsys.readouterr().err
 
 
 def test_paced_replies_take_at_least_the_wire_time() -> None:

@@ -125,10 +125,12 @@ class VirtualHand:
         device.raise_alert(bits)
 
     def set_faults(self, faults: Faults) -> None:
+        """Inject these faults from the next reply on (``Faults()`` turns them off)."""
         self._bus.set_faults(faults)
 
     @property
     def faults(self) -> Faults:
+        """The faults injected now."""
         return self._bus.faults
 
     @property
@@ -180,6 +182,7 @@ class VirtualHand:
         self._closed.wait()
 
     def close(self) -> None:
+        """Stop the clock, the bus and the board, and close their ptys. Idempotent."""
         if self._closed.is_set():
             return
         self._closed.set()
@@ -214,7 +217,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="which hand: ids 30-38 (right) or 40-48 (left)")
     parser.add_argument("--no-pacing", dest="paced", action="store_false",
                         help="reply at once instead of at the wire speed of --baudrate")
-    parser.add_argument("--baudrate", type=int, default=1_000_000,
+    parser.add_argument("--baudrate", type=_positive_int, default=1_000_000,
                         help="bus speed the replies are paced at (default 1000000)")
     parser.add_argument("--no-sensors", dest="sensors", action="store_false",
                         help="do not start the virtual FTS3 board")
@@ -227,6 +230,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--silent", type=int, nargs="*", default=[], metavar="ID",
                         help="servo ids that never answer (as if unplugged)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the injected faults")
+
+
+def _positive_int(text: str) -> int:
+    """An argparse type: a whole number above zero (argparse reports anything else)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {value}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -254,6 +268,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m rh8d.virtual``: parse the options and :func:`run`."""
     parser = argparse.ArgumentParser(
         prog="python -m rh8d.virtual",
         description="Serve a virtual RH8D (servo bus and FTS3 board) on pseudo-terminals.",

@@ -98,6 +98,7 @@ class ThermalModel:
         self.temperature_c = ambient_c
 
     def advance(self, current_ma: float, dt: float) -> float:
+        """The temperature after ``dt`` seconds at ``current_ma``, degrees C."""
         steady = self.ambient_c + self.rise_c_per_a2 * (current_ma / 1000.0) ** 2
         self.temperature_c += (steady - self.temperature_c) * -math.expm1(-dt / self.tau_s)
         return self.temperature_c
@@ -162,13 +163,16 @@ class KinematicPlant:
         self._servos = [_Servo(float(t)) for t in initial_ticks]
 
     def command(self, index: int, command: ServoCommand) -> None:
+        """Servo ``index``'s goal registers, from the next :meth:`advance` on."""
         self._servos[index].command = command
 
     def advance(self, dt: float) -> None:
+        """Every servo ``dt`` seconds on."""
         for servo in self._servos:
             servo.advance(dt)
 
     def reading(self, index: int) -> ServoReading:
+        """Servo ``index``'s present position, speed, current and temperature."""
         return self._servos[index].reading()
 
     def set_obstacle(self, index: int, ticks: float | None) -> None:

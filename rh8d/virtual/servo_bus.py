@@ -131,7 +131,7 @@ class ServoBus:
         paced: bool = True,
         faults: Faults = NO_FAULTS,
     ) -> None:
-        if baudrate <= 0:
+        if not baudrate > 0:  # NaN too
             raise ValueError(f"baudrate must be positive, got {baudrate}")
         self._devices = {d.id: d for d in sorted(devices, key=lambda d: d.id)}
         self._actuators = [d for d in self._devices.values() if isinstance(d, ActuatorFirmware)]
@@ -151,13 +151,16 @@ class ServoBus:
                                         daemon=True)
 
     def set_faults(self, faults: Faults) -> None:
+        """Inject ``faults`` from the next reply on, their random draws seeded afresh."""
         self.faults = faults
         self._rng = random.Random(faults.seed)
 
     def start(self) -> None:
+        """Start serving in the bus thread."""
         self._thread.start()
 
     def close(self) -> None:
+        """Stop the thread (within its poll period) and close the pty."""
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=1.0)
