@@ -8,10 +8,14 @@ Cases, each timed over several runs (median and spread printed):
   grasp (contacts, elliptic cones and noslip at work), plus one pad-force read per 20 ms
   sensor frame;
 * ``simulation frames, no host``: :class:`Simulation` at full speed, so also the virtual
-  servos and the FTS3 board's line per frame, but no driver or controller on the ports.
+  servos and the FTS3 board's line per frame, but no driver or controller on the ports;
+* ``simulation + drivers, lockstep``: the same with the RH8D and FTS3 drivers on both ptys
+  and a host thread that answers every frame with one state read (SYNC_READ) and one goal
+  write (SYNC_WRITE, the squeeze moving by +-0.004 rad), the frames waiting for it: the
+  full stack's port and emulator work without the controller's law and decoder.
 
-The full-stack figure (driver, controller and decoder on the ports) is measured by the
-experiments' benchmark. The process is pinned to one core where the OS allows it.
+The full stack with the controller is measured by the experiments. The process is pinned
+to one core where the OS allows it.
 """
 
 from __future__ import annotations
@@ -20,26 +24,82 @@ import argparse
 import math
 import os
 import statistics
+import threading
 import time
 from collections.abc import Callable
 
 import numpy as np
 
+from fts3 import FTS3, FTS3TimeoutError, StaleStreamError
 from rh8d.calibration import Calibration
 from rh8d.description import ACTUATORS
+from rh8d.hand import RH8D
 from rh8d.virtual.simulation import Simulation
 from rh8d.virtual.world import TIMESTEP_S, World
 
 FRAME_STEPS = round(0.02 / TIMESTEP_S)
+#: How far past the contact each finger's goal lies, rad: a grip below the current limit (a
+#: saturated servo would trip its overload protection).
+SQUEEZE_RAD = 0.05
 
 
 def realtime_factor(run: Callable[[float], None], sim_seconds: float) -> float:
+    """Simulated seconds per wall second of one ``run(sim_seconds)``."""
     start = time.perf_counter()
     run(sim_seconds)
     return sim_seconds / (time.perf_counter() - start)
 
 
+def held_bottle() -> World:
+    """A world with the bottle in a firm tripod grasp, lifted 10 cm in a second."""
+    world = World("bottle")
+    flange = world.scripted_grasp()
+    for i in range(1, 501):
+        world.set_flange_pose(flange.pos + np.array([0.0, 0.0, 0.1 * i / 500]), flange.quat)
+        world.step(1)
+    return world
+
+
+def squeeze_goals(world: World) -> np.ndarray:
+    """Where the servos hold the grasp: the fingers ``SQUEEZE_RAD`` past where they are."""
+    goals: np.ndarray = world.actuator_positions() + np.where(np.arange(8) >= 4, SQUEEZE_RAD, 0.0)
+    return goals
+
+
+class Host:
+    """The drivers on a lockstep simulation's ports, answering each frame from a thread."""
+
+    def __init__(self, sim: Simulation) -> None:
+        self.hand = RH8D.open(sim.control_port)
+        self.sensors = FTS3(sim.sensor_port, stale_after_s=10.0)
+        self._goals = squeeze_goals(sim.world)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._answer, name="bench host", daemon=True)
+        self._thread.start()
+
+    def _answer(self) -> None:
+        frames = 0
+        while not self._stop.is_set():
+            try:
+                self.sensors.wait_frame(0.2)
+            except (FTS3TimeoutError, StaleStreamError):
+                continue
+            self.hand.read_state()
+            wiggle = 0.004 if frames % 2 else -0.004
+            self.hand.command({name: float(self._goals[i] + (wiggle if i >= 4 else 0.0))
+                               for i, name in enumerate(ACTUATORS)})
+            frames += 1
+
+    def close(self) -> None:
+        """Stop answering and close both drivers."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.hand.close()
+        self.sensors.close()
+
+
 def main() -> None:
+    """Time every case and print its median and spread."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=7)
     parser.add_argument("--sim-seconds", type=float, default=2.0, help="length of one run")
@@ -53,11 +113,7 @@ def main() -> None:
     def run_free(seconds: float) -> None:
         free.step(round(seconds / TIMESTEP_S))
 
-    held = World("bottle")
-    flange = held.scripted_grasp()
-    for i in range(1, 501):  # lift it 10 cm in a second
-        held.set_flange_pose(flange.pos + np.array([0.0, 0.0, 0.1 * i / 500]), flange.quat)
-        held.step(1)
+    held = held_bottle()
 
     def run_held(seconds: float) -> None:
         for _ in range(round(seconds / 0.02)):
@@ -65,12 +121,13 @@ def main() -> None:
             held.pad_forces()
 
     sim = Simulation(held, speed=math.inf)
+    lockstep = Simulation(held_bottle(), speed=math.inf, lockstep=True, lockstep_timeout_s=0.5)
+    host: list[Host] = []
 
     def servos_hold() -> None:
-        """A host's goal write that keeps the grip below the current limit (a saturated
-        servo would trip its overload protection): 0.05 rad past the contact per finger."""
+        """Goal registers that hold the grasp, written straight into the emulated servos."""
         joints = Calibration.model_validate({}).joints
-        goals = held.actuator_positions() + np.where(np.arange(8) >= 4, 0.05, 0.0)
+        goals = squeeze_goals(held)
         for i, name in enumerate(ACTUATORS):
             registers = sim.hand.actuators[i].registers
             registers.write(30, 2, joints[name].to_ticks(float(goals[i])))
@@ -80,6 +137,7 @@ def main() -> None:
         ("physics, hand free", run_free, None),
         ("physics, bottle held", run_held, None),
         ("simulation frames, no host", sim.run, servos_hold),
+        ("simulation + drivers, lockstep", lockstep.run, lambda: host.append(Host(lockstep))),
     ]
     print(f"{'case':32s} {'median':>10s} {'min':>8s} {'max':>8s}  (sim s per wall s, "
           f"{args.runs} runs of {args.sim_seconds:g} s)")
@@ -91,8 +149,13 @@ def main() -> None:
             factors = [realtime_factor(run, args.sim_seconds) for _ in range(args.runs)]
             print(f"{name:32s} {statistics.median(factors):9.1f}x {min(factors):7.1f}x "
                   f"{max(factors):7.1f}x")
+        print(f"lockstep frames the host did not answer in time: "
+              f"{lockstep.stats.lockstep_timeouts} of {lockstep.stats.frames}")
     finally:
+        for h in host:
+            h.close()
         sim.close()
+        lockstep.close()
     lift = held.object_pose().pos[2] - held.spec.half_height
     print(f"after the runs the bottle is {lift * 1000:.0f} mm over the table (held: 100)")
 
