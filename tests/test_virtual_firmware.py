@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import math
+import signal
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -444,6 +447,38 @@ def test_paced_replies_take_at_least_the_wire_time() -> None:
             took.append(time.perf_counter() - start)
         assert min(took) >= 0.95 * wire_s
         link.serial.close()
+
+
+def test_the_sim_process_starts_with_the_alerts_asked_for() -> None:
+    process = subprocess.Popen(
+        [sys.executable, "-m", "rh8d.virtual", "--no-pacing", "--no-sensors", "--alert", "36:32"],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        assert process.stdout is not None
+        line = process.stdout.readline()
+        assert line.startswith("control: /dev/pts/"), line
+        link = Link(line.split()[1])
+        assert link.status(p.encode_ping(36)).error == ALERT
+        assert link.status(p.encode_ping(35)).error == 0
+        assert link.read(36, 47, 1) == HardwareFault.OVERLOAD
+        link.serial.close()
+    finally:
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(timeout=10) == 0
+
+
+@pytest.mark.parametrize(("alert", "message"), [("39:32", "no device 39"), ("36:0", "1..255"),
+                                               ("30:1", "main board"), ("36", "ID:BITS")])
+def test_the_sim_process_refuses_an_alert_it_cannot_raise(
+    alert: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code: int | str | None
+    try:
+        code = virtual_hand.main(["--no-sensors", "--alert", alert])
+    except SystemExit as exit:  # argparse's own refusal
+        code = exit.code
+    assert code == 2
+    assert message in capsys.readouterr().err
 
 
 @settings(max_examples=40, deadline=None,

@@ -230,6 +230,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--silent", type=int, nargs="*", default=[], metavar="ID",
                         help="servo ids that never answer (as if unplugged)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the injected faults")
+    parser.add_argument("--alert", type=_alert, action="append", default=[], metavar="ID:BITS",
+                        help="start servo ID with hardware-error bits BITS set (register 47, "
+                             "e.g. 36:32 for an overload); may be repeated")
 
 
 def _positive_int(text: str) -> int:
@@ -243,6 +246,15 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _alert(text: str) -> tuple[int, int]:
+    """An argparse type: ``ID:BITS``, two whole numbers (checked against the hand in run)."""
+    try:
+        id, bits = (int(part, 0) for part in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected ID:BITS such as 36:32, got {text!r}") from None
+    return id, bits
+
+
 def run(args: argparse.Namespace) -> int:
     """Serve one virtual hand until SIGINT or SIGTERM; print its ports first."""
     try:
@@ -254,6 +266,12 @@ def run(args: argparse.Namespace) -> int:
         return 2
     with VirtualHand(args.side, paced=args.paced, faults=faults, sensors=args.sensors,
                      baudrate=args.baudrate) as hand:
+        try:
+            for id, bits in args.alert:
+                hand.raise_alert(id, bits)
+        except (KeyError, ValueError) as exc:
+            print(f"rh8d sim: --alert: {exc.args[0]}", file=sys.stderr)
+            return 2
 
         def stop(signum: int, frame: FrameType | None) -> None:
             hand.close()
