@@ -449,6 +449,26 @@ def test_paced_replies_take_at_least_the_wire_time() -> None:
         link.serial.close()
 
 
+def test_paced_replies_wait_for_each_servos_return_delay() -> None:
+    with VirtualHand(paced=True, sensors=False, external_clock=True) as hand:
+        link = Link(hand.control_port)
+        request = p.encode_sync_read(ACTUATOR_IDS, 36, 2)
+
+        def fastest() -> float:
+            took = []
+            for _ in range(5):
+                start = time.perf_counter()
+                link.send(request)
+                assert len(link.raw(8 * 13)) == 8 * 13
+                took.append(time.perf_counter() - start)
+            return min(took)
+
+        quick = fastest()
+        link.exchange(p.encode_sync_write(5, 1, {id: b"\xfa" for id in ACTUATOR_IDS}))
+        assert fastest() >= quick + 8 * 250 * 2e-6 * 0.9  # 500 us more before each reply
+        link.serial.close()
+
+
 def test_the_sim_process_starts_with_the_alerts_asked_for() -> None:
     process = subprocess.Popen(
         [sys.executable, "-m", "rh8d.virtual", "--no-pacing", "--no-sensors", "--alert", "36:32"],
