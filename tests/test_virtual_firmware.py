@@ -285,6 +285,13 @@ def test_wait_goal_write_wakes_on_the_next_goal_packet(hand: VirtualHand, link: 
     assert all(hand.servo(id).registers.read(30, 2) == 2048 for id in ACTUATOR_IDS)
 
 
+@pytest.mark.parametrize("timeout", [math.nan, -1.0])
+def test_wait_goal_write_refuses_a_timeout_that_is_no_time(hand: VirtualHand,
+                                                           timeout: float) -> None:
+    with pytest.raises(ValueError, match="timeout"):
+        hand.wait_goal_write(hand.goal_writes, timeout)
+
+
 def test_status_return_level_limits_the_replies(hand: VirtualHand, link: Link) -> None:
     link.exchange(p.encode_write(36, 16, b"\x01"))  # reads only, from this very write on
     link.exchange(p.encode_write(36, 34, u16(10)))

@@ -172,7 +172,13 @@ class ServoBus:
         return self._goal_writes
 
     def wait_goal_write(self, after: int, timeout: float) -> int:
-        """Block until the count exceeds ``after``; the count (still ``after`` on timeout)."""
+        """Block until the count exceeds ``after``; the count (still ``after`` on timeout).
+
+        ``timeout`` is in seconds (``math.inf``: no limit); NaN or a negative one is refused,
+        since a NaN would block forever.
+        """
+        if not timeout >= 0:
+            raise ValueError(f"timeout must be >= 0 seconds, got {timeout}")
         with self._goal_changed:
             self._goal_changed.wait_for(lambda: self._goal_writes > after, timeout)
             return self._goal_writes
