@@ -318,6 +318,14 @@ def test_servo_runs_to_its_goal_at_the_no_load_speed(hand: VirtualHand, link: Li
     assert (link.read(36, 46, 1), link.read(36, 38, 2)) == (0, 0)
 
 
+@pytest.mark.parametrize("dt", [math.nan, -0.01, math.inf])
+def test_advance_refuses_a_time_step_that_is_no_time(hand: VirtualHand, dt: float) -> None:
+    before = bytes(hand.servo(36).registers.memory)
+    with pytest.raises(ValueError, match="dt"):
+        hand.advance(dt)
+    assert bytes(hand.servo(36).registers.memory) == before
+
+
 def test_goal_speed_limits_the_speed(hand: VirtualHand, link: Link) -> None:
     link.exchange(p.encode_write(37, 30, u16(3000) + u16(100)), ok(37))
     hand.advance(1.0)

@@ -31,6 +31,7 @@ registers (``hand.servo(30).registers.write(94, 2, value)``).
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -141,7 +142,12 @@ class VirtualHand:
     # The clock.
 
     def advance(self, dt: float) -> None:
-        """Goal registers into the plant, the plant ``dt`` seconds on, readings into registers."""
+        """Goal registers into the plant, the plant ``dt`` seconds on, readings into registers.
+
+        ``dt`` must be a finite time >= 0 (ValueError, before anything moves).
+        """
+        if not (dt >= 0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be a finite time >= 0 seconds, got {dt}")
         for i, actuator in enumerate(self.actuators):
             self.plant.command(i, actuator.command())
         self.plant.advance(dt)
