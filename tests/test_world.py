@@ -562,6 +562,16 @@ def test_a_diverged_world_is_an_error_and_never_a_reading() -> None:
     assert [plant.reading(i) for i in range(8)] == before
 
 
+def test_a_plant_step_of_no_time_is_refused_and_the_servos_still_follow() -> None:
+    plant = PhysicsPlant(World("cotton_ball"))
+    index = desc.ACTUATORS.index("index_flexion")
+    plant.command(index, _command(2000))
+    with pytest.raises(WorldError, match="finite"):
+        plant.advance(math.nan)
+    _run_plant(plant, 1.0)
+    assert abs(plant.reading(index).position_ticks - 2000) <= 12
+
+
 def test_simulation_reset_puts_the_servos_at_the_new_posture() -> None:
     with Simulation("cotton_ball", speed=math.inf) as sim:
         sim.run(0.04)

@@ -97,11 +97,12 @@ class PhysicsPlant:
         reach = self._reach_rad_s * dt
         moved = self._setpoint + np.minimum(np.maximum(self._goal_rad - self._setpoint, -reach),
                                             reach)
-        self._setpoint = np.where(self._enabled, moved, world.actuator_positions())
+        setpoint = np.where(self._enabled, moved, world.actuator_positions())
         if not np.array_equal(self._effort * world.stall_torques(),
                               world.actuator_force_limits()):
             world.set_effort_fractions(self._effort)  # only on a change: it is not free
-        world.set_actuator_targets(self._setpoint, ramp_s=dt)
+        world.set_actuator_targets(setpoint, ramp_s=dt)  # a NaN dt is refused: nothing kept
+        self._setpoint = setpoint
         self._readings = self._read(dt)
 
     def reading(self, index: int) -> ServoReading:
