@@ -5,15 +5,18 @@ How a transaction runs, and why:
 
 * It holds the bus's one ``threading.Lock`` from request to last reply, so threads that
   share a bus never interleave packets.
-* Stale input is flushed before the request, so an old reply cannot answer a new question.
-* Replies are read with pyserial's blocking ``read`` (select, never a spin): the 7-byte
-  prefix, then exactly the length it announces. Of a SYNC or BULK read, the replies between
-  the first and the last are read together (their least size), after a sleep for their
-  wire time when they come at wire speed: three wake-ups instead of one per servo.
+* Stale input is flushed before a request that expects replies, so an old reply cannot
+  answer a new question (a request nobody answers is just written).
+* Replies are read through a :class:`~rh8d.link.Link`: a ``select`` bounded by the
+  transaction's deadline (never a spin), then every byte that is in; each reply is parsed
+  from the 7-byte prefix and the length it announces. Of a SYNC or BULK read that comes at
+  wire speed, the replies between the first and the last are waited for with one sleep of
+  their wire time: three wake-ups instead of one per servo, and the middle replies are
+  decoded while the last is still on the wire.
 * A transaction's budget is the wire time (10 bits a byte at ``baudrate``) of the request
   and every expected reply, one ``return_delay_s`` per reply, and ``latency_s`` of
-  allowance for USB and OS scheduling. Each read blocks for at most the budget and none
-  starts after it has passed, so a transaction gives up within twice its budget.
+  allowance for USB and OS scheduling; no read waits past the deadline it sets, and none
+  starts after it. The port is never reconfigured per transaction.
 * A reply must come from the expected id with the expected length and a valid CRC; anything
   else is a :class:`~rh8d.errors.CrcError`, a missing reply a
   :class:`~rh8d.errors.BusTimeoutError`. Both are retried up to ``retries`` times, after the
@@ -44,13 +47,16 @@ from rh8d.control_table import ACTUATOR, Block, Register, plan_block
 from rh8d.description import ACTUATORS
 from rh8d.errors import BusTimeoutError, CrcError, HardwareAlert, StatusPacketError
 from rh8d.latency import check_latency
+from rh8d.link import Link
 from rh8d.protocol import (
     BROADCAST_ID,
     HEADER,
     PROTOCOL_VERSION,
-    Decoder,
+    Instruction,
+    ProtocolError,
     StatusError,
     StatusPacket,
+    crc16,
     encode_bulk_read,
     encode_bulk_write,
     encode_clear,
@@ -61,6 +67,7 @@ from rh8d.protocol import (
     encode_sync_read,
     encode_sync_write,
     encode_write,
+    unstuff,
 )
 
 BITS_PER_BYTE = 10  # 8N1
@@ -161,10 +168,13 @@ class Bus:
         check_latency(self.port_name, self._port)
         self.baudrate: int = int(getattr(self._port, "baudrate", baudrate) or baudrate)
         self._byte_s = BITS_PER_BYTE / self.baudrate
+        self._link = Link(self._port)
         self._lock = threading.Lock()
         self._stats = BusStats()
         self._rx = bytearray()
-        self._decoder = Decoder()
+        self._wire_free = 0.0  # time.monotonic() when our last unanswered request left the wire
+        self._wire_speed = False  # whether chained replies were last seen to come at wire speed
+        self._got = 0  # bytes read in this transaction
         self._compiled: dict[int, BlockCodec] = {}
 
     # Statistics and life cycle.
@@ -348,26 +358,37 @@ class Bus:
         raise error
 
     def _attempt(self, request: bytes, replies: Sequence[tuple[int, int]]) -> list[StatusPacket]:
-        port = self._port
-        port.reset_input_buffer()
-        self._rx.clear()
-        port.write(request)
+        link = self._link
+        if replies:  # a request nobody answers leaves nothing stale to drop
+            link.discard_input()
+            self._rx.clear()
+        sent = time.monotonic()
+        link.write(request)
         self._stats.sent += 1
+        # The earliest the request has left the wire: after it, and after our own before it.
+        on_wire = max(sent, self._wire_free) + len(request) * self._byte_s
         if not replies:
+            self._wire_free = on_wire
             return []
         expected = sum(_STATUS_OVERHEAD + _max_stuffed(n) for _, n in replies)
         budget = ((len(request) + expected) * self._byte_s
                   + len(replies) * self.return_delay_s + self.latency_s)
-        if port.timeout != budget:  # reconfiguring a port costs syscalls: only on a change
-            port.timeout = budget
         deadline = time.monotonic() + budget
+        self._got = 0
+        chained = len(replies) > 2
+        if chained and self._wire_speed:
+            self._await_wire(replies[:-1], on_wire, replies[-1][1], deadline)
+            self._wire_speed = self._at_wire_speed(on_wire)
         packets: list[StatusPacket] = []
         missing: list[int] = []
         for i, (id, length) in enumerate(replies):
             later = [later_id for later_id, _ in replies[i + 1:]]
             try:
-                if i == 1 and len(later) > 1:
-                    self._await_wire(replies[1:-1], deadline)
+                if i == 1 and chained and not self._wire_speed:
+                    self._wire_speed = self._at_wire_speed(on_wire)
+                    if self._wire_speed:
+                        first = on_wire + (_STATUS_OVERHEAD + replies[0][1]) * self._byte_s
+                        self._await_wire(replies[1:-1], first, replies[-1][1], deadline)
                 packet = self._receive(id, length, later, deadline)
             except BusTimeoutError as exc:
                 self._missing([*missing, id, *later], str(exc))
@@ -379,18 +400,29 @@ class Bus:
             self._missing(missing)
         return packets
 
-    def _await_wire(self, replies: Sequence[tuple[int, int]], deadline: float) -> None:
-        """Collect ``replies`` with one read, after sleeping while they cross the wire if
-        they come at wire speed (none is in yet).
+    def _await_wire(
+        self, replies: Sequence[tuple[int, int]], after: float, next_length: int, deadline: float
+    ) -> None:
+        """Sleep while ``replies``, which start ``after``, cross the wire at the earliest
+        (plus half the reply of ``next_length`` after them, a margin for a late device), then
+        take what is in.
 
-        The bytes read are the least those replies can be, so nothing past them is taken.
-        One wake-up instead of one per reply; the reply after them is read on its own, so
-        these are decoded while it is still on its way.
+        One wake-up for all of them instead of one per reply; the reply after them comes on
+        its own, so these are decoded while it is still on its way.
         """
         size = sum(_STATUS_OVERHEAD + n for _, n in replies)
-        if not (self._rx or self._port.in_waiting):
-            time.sleep(size * self._byte_s)
+        due = after + (size + (_STATUS_OVERHEAD + next_length) / 2) * self._byte_s
+        pause = min(due, deadline) - time.monotonic()
+        if pause > 0:
+            time.sleep(pause)
         self._fill(size, 0, deadline, replies[0][0])
+
+    def _at_wire_speed(self, on_wire: float) -> bool:
+        """Whether the bytes read since the request left the wire (at ``on_wire``) could
+        have crossed it in the time since: if not, the device answers faster than a real bus
+        (an unpaced emulator), and sleeping through its replies would only slow us down.
+        """
+        return self._got * self._byte_s <= time.monotonic() - on_wire
 
     def _missing(self, ids: list[int], detail: str = "") -> NoReturn:
         for id in ids:
@@ -428,10 +460,8 @@ class Bus:
         self._fill(total, total, deadline, id)
         frame = bytes(buf[:total])
         del buf[:total]
-        events = self._decoder.feed(frame)
-        packet = events[0] if len(events) == 1 else None
-        if not isinstance(packet, StatusPacket) or self._decoder.pending():
-            self._decoder = Decoder()
+        packet = _status_packet(frame)
+        if packet is None:
             self._framing_error(id, f"corrupted reply from id {id}: {frame.hex(' ')}", frame)
         code = packet.status_error
         if code is StatusError.CRC:
@@ -450,9 +480,12 @@ class Bus:
     def _fill(self, want: int, need: int, deadline: float, id: int) -> None:
         """Read until the buffer holds ``want`` bytes or time is up; below ``need``: timeout."""
         buf = self._rx
-        missing = want - len(buf)
-        if missing > 0 and time.monotonic() < deadline:
-            buf += self._port.read(missing)  # blocks for at most one budget
+        while len(buf) < want and time.monotonic() < deadline:
+            data = self._link.read(deadline)
+            if not data:
+                break
+            buf += data
+            self._got += len(data)
         if len(buf) < need:
             raise BusTimeoutError(f"got {len(buf)} of {need} bytes from id {id} in time", (id,))
 
@@ -463,12 +496,25 @@ class Bus:
 
     def _drain(self) -> None:
         """After a failure: discard input until the line has been quiet for ``latency_s``."""
-        port = self._port
-        port.timeout = self.latency_s
         stop = time.monotonic() + _DRAIN_LIMIT_S
-        while port.read(4096) and time.monotonic() < stop:
+        while self._link.read(time.monotonic() + self.latency_s) and time.monotonic() < stop:
             pass
         self._rx.clear()
+
+
+def _status_packet(frame: bytes) -> StatusPacket | None:
+    """The status packet one whole frame holds (its prefix already checked), or None if its
+    CRC, stuffing or instruction is wrong: the expected reply, checked without a stream decoder.
+    """
+    if crc16(frame[:-2]) != frame[-2] | frame[-1] << 8:
+        return None
+    try:
+        body = unstuff(frame[_PREFIX:-2])
+    except ProtocolError:
+        return None
+    if len(body) < 2 or body[0] != Instruction.STATUS:
+        return None
+    return StatusPacket(frame[4], body[1], body[2:])
 
 
 def _max_stuffed(length: int) -> int:

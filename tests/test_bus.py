@@ -20,10 +20,10 @@ from rh8d.control_table import (
     MAIN_BOARD_MODEL_NUMBER,
     plan_block,
 )
-from rh8d.errors import CrcError, HardwareFault
+from rh8d.errors import BusTimeoutError, CrcError, HardwareFault
 from rh8d.latency import LatencyTimerWarning, check_latency, fix_command, usb_serial_name
 from rh8d.protocol import BROADCAST_ID
-from rh8d.virtual import VirtualHand
+from rh8d.virtual import Faults, VirtualHand
 from rh8d.virtual.firmware import ACTUATOR_DEFAULTS
 
 IDS = list(range(31, 39))
@@ -282,3 +282,48 @@ def test_only_tiled_writable_blocks_get_a_compiled_pack() -> None:
     assert compile_block(goal).pack != goal.pack
     for refused in (plan_block(_WRITABLE_RUNS[-2]), plan_block(_WRITABLE_RUNS[-1])):
         assert compile_block(refused).pack == refused.pack
+
+
+# At wire speed (the emulator paces its replies at 1 Mbps, as the hand does).
+
+
+def test_paced_chained_reads_are_exact_and_taken_in_few_wake_ups(
+    virtual_hand_paced: VirtualHand,
+) -> None:
+    """Sync reads of all eight actuators at wire speed: every value right, before and after the
+    bus learns that replies come at wire speed (it then sleeps through the chain), with a
+    stuffed reply and a silent servo in the chain."""
+    hand, regs = virtual_hand_paced, [A["goal_speed"], A["torque_limit"]]
+    with Bus(hand.control_port, latency_s=0.02) as bus:
+        for cycle in range(12):
+            written = {id: {"goal_speed": (id * 7 + cycle) % 1024, "torque_limit": 1000 - id}
+                       for id in IDS}
+            bus.sync_write(regs, written)
+            assert bus.sync_read(IDS, regs) == written
+            assert bus._wire_speed  # learnt on the first chained read, kept since
+        hand.servo(35).registers.write(32, 2, 0xFFFF)  # data FF FF FD: the reply is stuffed
+        hand.servo(35).registers.write(34, 2, 0x00FD)
+        assert bus.sync_read(IDS, regs)[35] == {"goal_speed": 0xFFFF, "torque_limit": 0xFD}
+        for silent in (34, 38):
+            hand.set_faults(Faults(silent_ids=frozenset({silent})))
+            with pytest.raises(BusTimeoutError) as error:
+                bus.sync_read(IDS, regs)
+            assert error.value.ids == (silent,)
+        hand.set_faults(Faults())
+        assert bus.sync_read(IDS, regs)[36] == {"goal_speed": (36 * 7 + 11) % 1024,
+                                                "torque_limit": 964}
+        assert bus.stats.failed == 2 and bus.stats.crc_errors == 0
+
+
+def test_transactions_leave_the_ports_settings_alone(virtual_hand_paced: VirtualHand) -> None:
+    """No per-transaction reconfiguration: a port passed in keeps its timeout (a pyserial
+    ``timeout`` change is a tcsetattr each time)."""
+    port = serial.Serial(virtual_hand_paced.control_port, 1_000_000, timeout=0.123)
+    try:
+        with Bus(port) as bus:
+            bus.sync_read(IDS, ACTUATOR_STATE_BLOCK)
+            bus.ping(31)
+            bus.sync_write([A["goal_speed"]], {id: {"goal_speed": 0} for id in IDS})
+        assert port.timeout == 0.123
+    finally:
+        port.close()
