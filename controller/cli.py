@@ -29,6 +29,18 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("log", metavar="RUN.mcap", help="a run log written by GraspLoop")
     plot.add_argument("-o", "--output", metavar="OUT.png", help="default: RUN.png beside it")
     plot.set_defaults(handler=_plot)
+    sweep = commands.add_parser(
+        "sweep", help="pick and place every catalog object with the controller and two "
+        "baselines on the virtual hand; CSV and PNG chart")
+    sweep.add_argument("--objects", nargs="+", metavar="NAME",
+                       help="catalog objects (default: all)")
+    sweep.add_argument("--frictions", nargs="+", type=float, metavar="MU",
+                       help="friction values besides each object's own (default: 0.4 0.8)")
+    sweep.add_argument("--controllers", nargs="+", metavar="NAME",
+                       help="synergy, open_loop_tight, open_loop_loose, per_finger (default: all)")
+    sweep.add_argument("--out", default="runs/sweep", metavar="DIR",
+                       help="where sweep.csv and sweep.png go (default: runs/sweep)")
+    sweep.set_defaults(handler=_sweep)
     return parser
 
 
@@ -41,6 +53,32 @@ def _plot(args: argparse.Namespace) -> int:
         print(f"rh8d plot: {err}", file=sys.stderr)
         return 1
     print(out)
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from controller import sweep  # physics and plotting load only for this command
+
+    try:
+        selected = sweep.cases(args.objects, args.frictions or sweep.FRICTIONS,
+                               args.controllers or sweep.CONTROLLERS)
+    except KeyError as err:
+        print(f"rh8d sweep: {err.args[0]}", file=sys.stderr)
+        return 2
+    bad = set(args.controllers or ()) - set(sweep.CONTROLLERS)
+    if bad:
+        print(f"rh8d sweep: unknown controllers {sorted(bad)}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    rows = sweep.run_sweep(selected, out)
+    for name, figures in sweep.summarize(rows).items():
+        print(f"{name:16s} success {figures['success_rate']:.0%} of {figures['cases']:.0f}, "
+              f"median slip {figures['slip_mm']:.1f} mm, "
+              f"median peak force {figures['peak_normal_n']:.2f} N")
+    print(out / "sweep.csv")
+    print(out / "sweep.png")
     return 0
 
 

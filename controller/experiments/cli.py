@@ -62,5 +62,6 @@ def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
         return 1
     if args.json:
         print(outcome.to_json())
-    print(outcome.summary() + (f"; plot: {outcome.plot}" if outcome.plot else ""))
+    print(outcome.summary() + (f"; plot: {outcome.plot}" if outcome.plot else "")
+          + (f"; stopped: {outcome.error}" if outcome.error else ""))
     return 0 if outcome.success else 1

@@ -59,7 +59,7 @@ def run_on_hardware(experiment: object, config: object,
     out.mkdir(parents=True, exist_ok=True)
     log = out / f"{experiment.name}.mcap"
     decoder = PostureDecoder.load()
-    params = params_for(config.params, decoder.size_range[0], decoder.size_range[1])
+    params = params_for(config.params, decoder, decoder.size_range[1])
     steps = INSTRUCTIONS[experiment.name]
     wall0 = time.perf_counter()
     normals: list[float] = []
@@ -79,7 +79,8 @@ def run_on_hardware(experiment: object, config: object,
             while loop.mode is Mode.GRASP and time.perf_counter() - support_t < 30:
                 frame = sensors.latest()
                 if frame is not None:
-                    normals.append(float(np.mean(decompose(frame, sensors.settings).normal_n[active])))
+                    forces = decompose(frame, sensors.settings)
+                    normals.append(float(np.mean(forces.normal_n[active])))
                 time.sleep(0.02)
             released = loop.mode is not Mode.GRASP
             release_delay = time.perf_counter() - support_t if released else math.nan

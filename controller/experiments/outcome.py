@@ -43,11 +43,12 @@ class Outcome:
     log: str = ""
     plot: str = ""
     details: dict[str, float] = field(default_factory=dict)
+    error: str = ""  # why the run stopped early (e.g. a servo's overload cut-off), if it did
 
     @property
     def success(self) -> bool:
         """Held, not dropped, not crushed, slip under 5 mm, and let go only when it should."""
-        return (self.lifted and not self.dropped and not self.crushed
+        return (not self.error and self.lifted and not self.dropped and not self.crushed
                 and not self.early_release and self.released
                 and (math.isnan(self.slip_mm) or self.slip_mm < 5.0))
 

@@ -7,7 +7,7 @@ from controller.experiments.runner import Experiment, Run
 def script(run: Run) -> None:
     """Pick, transport sideways, lower until the support is felt, let go, retreat."""
     run.pick()
-    run.transport((0.0, 0.25, 0.0))
+    run.transport((0.0, -0.25, 0.0), duration_s=5.0)
     run.place()
 
 
@@ -17,5 +17,4 @@ EXPERIMENT = Experiment(
     object="bottle",
     grasp_type="tripod",
     script=script,
-    below_top_m={"bottle": 0.025},
 )

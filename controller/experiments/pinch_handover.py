@@ -10,7 +10,7 @@ def script(run: Run) -> None:
     """Pick with thumb and index, roll it over, carry it to the person, who takes it."""
     run.pick()
     run.turn((0.0, 1.0, 0.0), math.pi)
-    run.transport((0.0, 0.20, 0.0))
+    run.transport((0.0, -0.20, 0.0))
     run.handover()
 
 

@@ -26,27 +26,21 @@ MIN_HEIGHT_M = 0.02
 #: The pads' opening at the start of a grasp, beyond the object's width, m.
 PREGRASP_MARGIN_M = 0.03
 #: Clearance of the ring finger beyond a box's side, m (phalanx radius and some).
-RING_CLEARANCE_M = 0.014
+RING_CLEARANCE_M = 0.005
 #: The hand's shift along the grasp axis, away from the thumb (which reaches the object
 #: first: its pad is tilted and its rim touches before the pad frame's origin), m.
 THUMB_SHIFT_M = 0.0
-#: The smallest grasp size the controller may command, under the object's width, m: a
-#: squeeze floor, so that pads tilted on a flat face (whose shear reading grows with the
-#: squeeze and raises f_min with it) cannot run the servos into their overload cut-off.
-SQUEEZE_DEPTH_M = 0.006
 #: Height of the approach above the grasp pose, m.
 APPROACH_M = 0.08
 
 
 @dataclass(frozen=True)
 class GraspPlacement:
-    """Flange pose for the grasp, the grasp sizes to start from and not to go below, and
-    the grasp centre (m)."""
+    """Flange pose for the grasp, the grasp size to start from, and the grasp centre (m)."""
 
     flange_pos: FloatArray
     flange_quat: FloatArray
     pregrasp_size_m: float
-    min_size_m: float
     centre: FloatArray
 
     @property
@@ -91,6 +85,5 @@ def place(world: World, decoder: PostureDecoder, grasp_type: str,
     flange = world.flange_position_for(contact, centre, TOP_GRASP, fingers=fingers)
     low, high = decoder.size_range
     pregrasp = float(min(max(2 * half_x + PREGRASP_MARGIN_M, low), high))
-    floor = float(min(max(2 * half_x - SQUEEZE_DEPTH_M, low), pregrasp - 1e-3))
-    return GraspPlacement(flange, quat_from_matrix(TOP_GRASP), pregrasp, floor,
+    return GraspPlacement(flange, quat_from_matrix(TOP_GRASP), pregrasp,
                           np.array([xy[0], xy[1], z]))

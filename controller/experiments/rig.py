@@ -25,11 +25,13 @@ from controller.law import Command, GraspType, Mode
 from controller.loop import FixedArmPose, GraspLoop
 from controller.params import ControllerParams
 from fts3 import FTS3
+from rh8d.description import ACTUATORS
+from rh8d.hand import RH8D
 from rh8d.virtual.arm import Arm
 from rh8d.virtual.objects import ObjectSpec
 from rh8d.virtual.person import Person
 from rh8d.virtual.simulation import Simulation
-from rh8d.virtual.world import World
+from rh8d.virtual.world import STALL_CURRENT_MA, World
 from synergy import PostureDecoder
 
 #: Wall seconds the simulation waits for the controller's write before stepping anyway.
@@ -38,10 +40,16 @@ LOCKSTEP_TIMEOUT_S = 0.5
 #: the machine may be busy; the law's own staleness check runs on the board's clock).
 STALE_AFTER_S = 2.0
 
+#: Servo current limit the experiments run at, mA: the motors' stall current, so that the
+#: thumb, which alone opposes two fingers, can squeeze as hard as they do together without
+#: tripping the firmware's overload cut-off (the firmware default is 1000 mA).
+CURRENT_LIMIT_MA = round(STALL_CURRENT_MA)
+
 #: Settings tuned on the virtual hand (see docs in controller/experiments/__init__.py):
 #: used until controller.params carries them as its defaults.
 TUNED_PARAMS = ControllerParams(
-    gain=3.0, k_grasp_m_per_n=0.002, band_n=0.25, support_min_n=0.3, support_debounce=5,
+    gain=2.0, k_grasp_m_per_n=0.002, band_n=0.25, support_min_n=0.3, carry_frames=25,
+    support_debounce=5,
 )
 
 
@@ -56,6 +64,9 @@ class GraspController(Protocol):
     def mode(self) -> Mode: ...
     def holding(self) -> bool: ...
     def detects_support(self) -> bool: ...
+    def check(self) -> None:
+        """Raise what stopped the controller, if it stopped."""
+        ...
     def start(self) -> None: ...
     def close(self) -> None: ...
 
@@ -87,6 +98,11 @@ class SynergyController:
     def detects_support(self) -> bool:
         return True
 
+    def check(self) -> None:
+        if not self.loop.running:
+            self.loop.stop()  # raises what stopped it
+            raise RuntimeError("the grasp loop is not running")
+
     def start(self) -> None:
         self.loop.start()
 
@@ -105,25 +121,26 @@ def synergy_factory(hand: object, sensors: FTS3, decoder: PostureDecoder, arm: o
     return SynergyController(loop)
 
 
-def params_for(base: ControllerParams, min_size_m: float,
+def params_for(base: ControllerParams, decoder: PostureDecoder,
                pregrasp_size_m: float) -> ControllerParams:
-    """``base`` with the grasp size between the squeeze floor and the pre-grasp opening
-    (where a grasp starts and a release ends)."""
+    """``base`` with the largest grasp size at the pre-grasp opening (where a grasp starts
+    and a release ends)."""
+    low = decoder.size_range[0]
     return ControllerParams.model_validate(
-        {**base.model_dump(), "size_limits_m": (min_size_m, pregrasp_size_m)})
+        {**base.model_dump(), "size_limits_m": (low, max(pregrasp_size_m, low + 1e-3))})
 
 
 class VirtualRig:
     """The full virtual stack for one run; a context manager that tears it all down."""
 
     def __init__(self, spec: ObjectSpec, *, speed: float = math.inf, seed: int = 0) -> None:
+        self.hand: RH8D | None = None
         self.world = World(spec)
         self.sim = Simulation(self.world, speed=speed, lockstep=True,
                               lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, seed=seed)
         self.arm = Arm(self.sim)
         self.person = Person(self.sim)
         self.decoder = PostureDecoder.load()
-        self.hand: object | None = None
         self.sensors: FTS3 | None = None
         self.controller: GraspController | None = None
         self._wall0 = time.perf_counter()
@@ -131,19 +148,24 @@ class VirtualRig:
     def start(self, factory: ControllerFactory, params: ControllerParams,
               log: Path | None) -> GraspController:
         """Open the drivers on the ptys, start physics and the controller."""
-        from rh8d.hand import RH8D  # the driver (imported late: only the rig needs it)
-
         self.sim.start()
         self.hand = RH8D.open(self.sim.control_port)
+        self.hand.set_current_limits({name: CURRENT_LIMIT_MA for name in ACTUATORS})
         self.sensors = FTS3(self.sim.sensor_port, stale_after_s=STALE_AFTER_S)
         self.sensors.enable_time()
         self.controller = factory(self.hand, self.sensors, self.decoder, self.arm, params, log)
         self.controller.start()
         return self.controller
 
+    def check(self) -> None:
+        """Raise if the simulation or the controller stopped on an error."""
+        self.sim.check()
+        if self.controller is not None:
+            self.controller.check()
+
     def wait_sim(self, seconds: float) -> None:
         """Let ``seconds`` of simulated time pass."""
-        self.sim.wait_until(self.sim.time + seconds, timeout_s=max(30.0, 60 * seconds))
+        self.wait_for(lambda: False, seconds)
 
     def wait_for(self, done: Callable[[], bool], max_s: float) -> bool:
         """Poll ``done()`` until true or ``max_s`` of simulated time pass."""
@@ -151,9 +173,13 @@ class VirtualRig:
         while self.sim.time < end:
             if done():
                 return True
-            self.sim.check()
+            self.check()
             time.sleep(0.002)
         return done()
+
+    def wait_arm(self) -> None:
+        """Until the queued arm motions are done (the controller and physics checked)."""
+        self.wait_for(self.arm.idle, math.inf)
 
     @property
     def wall_s(self) -> float:
@@ -168,7 +194,7 @@ class VirtualRig:
                 if self.sensors is not None:
                     self.sensors.close()
                 if self.hand is not None:
-                    self.hand.close()  # type: ignore[attr-defined]
+                    self.hand.close()
             finally:
                 self.sim.close()
 

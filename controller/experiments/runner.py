@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,17 +30,27 @@ from controller.experiments.rig import (
     synergy_factory,
 )
 from controller.law import ACTIVE_FINGERS, GraspType, Mode
+from controller.loop import LoopStopped
 from controller.params import ControllerParams
+from fts3 import FTS3Error
+from rh8d.errors import RH8DError
 from rh8d.virtual import objects
+from rh8d.virtual.arm import ArmError
 from rh8d.virtual.objects import ObjectSpec
+from rh8d.virtual.simulation import SimulationError
 
+#: What stops a run early: the controller's safe stop, a driver's or the simulation's error.
+STOPPED = (LoopStopped, SimulationError, RH8DError, FTS3Error, ArmError)
 #: Simulated seconds allowed for the hand to close on the object.
 CLOSE_MAX_S = 8.0
 #: Simulated seconds allowed for a release once the support is felt.
 RELEASE_MAX_S = 6.0
+#: Simulated seconds the closed grasp settles before the arm moves (the pads' load builds up
+#: while the law creeps towards its band).
+SETTLE_S = 2.0
 #: The lift, m, and how long it takes, s.
 LIFT_M = 0.10
-LIFT_S = 2.0
+LIFT_S = 5.0
 #: Lowering speed while feeling for the support, m/s.
 LOWER_SPEED_M_S = 0.03
 #: Height over its place on the table at which the person offers an object, m.
@@ -101,18 +111,18 @@ class Run:
         self._phase("approach")
         self.rig.wait_sim(0.3)
         arm.move(self.placement.flange_pos, self.placement.flange_quat, 1.5)
-        arm.wait()
+        self.rig.wait_arm()
         self._phase("grasp")
         ctl.grasp(self.grasp_type)
         self.rig.wait_for(ctl.holding, CLOSE_MAX_S)
-        self.rig.wait_sim(0.5)
+        self.rig.wait_sim(SETTLE_S)
 
     def lift(self, height_m: float = LIFT_M) -> None:
         self._phase("lift")
         self.lift_m = height_m
         self.rig.arm.shift((0.0, 0.0, height_m), LIFT_S)
         self.rig.arm.hold(0.5)
-        self.rig.arm.wait()
+        self.rig.wait_arm()
 
     def pick(self) -> None:
         """Approach, grasp and lift the object from the table."""
@@ -123,7 +133,7 @@ class Run:
         self._phase("transport")
         self.rig.arm.shift(offset_m, duration_s)
         self.rig.arm.hold(0.5)
-        self.rig.arm.wait()
+        self.rig.wait_arm()
 
     def turn(self, axis: tuple[float, float, float], angle_rad: float,
              duration_s: float = 3.0) -> None:
@@ -132,7 +142,7 @@ class Run:
         centre = self.rig.sim.object_pose().pos
         self.rig.arm.turn_about(centre, axis, angle_rad, duration_s)
         self.rig.arm.hold(0.5)
-        self.rig.arm.wait()
+        self.rig.wait_arm()
 
     def place(self) -> None:
         """Lower until the controller feels the support (a baseline: until it touches), let go."""
@@ -140,10 +150,10 @@ class Run:
         self._phase("lower")
         if ctl.detects_support():
             self.rig.arm.lower_until(lambda: ctl.mode is not Mode.GRASP, LOWER_SPEED_M_S, 0.25)
-            self.rig.arm.wait()
+            self.rig.wait_arm()
         else:
             self.rig.arm.lower_until(rec.touching_support, LOWER_SPEED_M_S, 0.25)
-            self.rig.arm.wait()
+            self.rig.wait_arm()
             self.rig.wait_sim(0.2)
             ctl.release()
         self._let_go()
@@ -168,7 +178,7 @@ class Run:
         world = self.rig.sim
         away = world.flange_pose().pos - world.object_pose().pos
         self.rig.arm.shift(0.08 * away / (np.linalg.norm(away) or 1.0), 1.5)
-        self.rig.arm.wait()
+        self.rig.wait_arm()
 
     def receive(self) -> None:
         """The person holds the object up to the open hand; the hand closes; the person lets
@@ -219,21 +229,30 @@ def run_experiment(experiment: Experiment, config: RunConfig = RunConfig()) -> O
     with VirtualRig(spec, speed=config.speed, seed=config.seed) as rig:
         placement = _stage(rig, experiment, grasp_type)
         recorder = Recorder(rig.sim, ACTIVE_FINGERS[GraspType(grasp_type)])
-        params = params_for(config.params, placement.min_size_m, placement.pregrasp_size_m)
+        params = params_for(config.params, rig.decoder, placement.pregrasp_size_m)
         controller = rig.start(config.controller, params, log)
         recorder.mode = lambda: controller.mode
         recorder.grasp_size = _size_reader(controller)
         run = Run(rig, recorder, controller, placement, grasp_type)
-        experiment.script(run)
+        error = ""
+        try:
+            experiment.script(run)
+        except STOPPED as err:  # the outcome says what stopped the run
+            error = f"{type(err).__name__}: {err}"
         sim_s = rig.sim.time
-        controller.close()
+        rig.controller = None
+        try:
+            controller.close()
+        except STOPPED as err:
+            error = error or f"{type(err).__name__}: {err}"
     plot = ""
-    if log is not None and config.plot:
+    if log is not None and config.plot and recorder.stats.grasp_seen:
         from controller.plot import plot_run
 
         plot = str(plot_run(log, out / f"{experiment.name}.png"))
-    return _outcome(experiment, spec, grasp_type, controller.name, recorder, run,
-                    time.perf_counter() - wall0, sim_s, str(log or ""), plot)
+    outcome = _outcome(experiment, spec, grasp_type, controller.name, recorder, run,
+                       time.perf_counter() - wall0, sim_s, str(log or ""), plot)
+    return replace(outcome, error=error)
 
 
 def _stage(rig: VirtualRig, experiment: Experiment, grasp_type: str) -> GraspPlacement:

@@ -162,6 +162,10 @@ class Arm:
             if give_up <= 0:
                 raise ArmError(f"arm motions not done after {timeout_s} s of wall time")
 
+    def idle(self) -> bool:
+        """No motion queued or running."""
+        return self._idle.is_set()
+
     def planned_end(self) -> Pose:
         """Where the arm will be once the queue has run (after a lowering: unknown, so
         call this only with no lowering queued)."""

@@ -1,0 +1,200 @@
+# Two baselines for the sweep: open-loop grasping at a fixed size, and per-finger force control.
+"""What the synergy controller is compared with, on the same hand, sensors and objects.
+
+* :class:`OpenLoopGrasp`: closes the synergy posture to a fixed grasp size and holds it,
+  whatever the fingertips feel (the sweep runs a too-tight and a too-loose size).
+* :class:`PerFingerForce`: no synergy; each active finger's flexion actuator is driven by
+  its own force error, with the paper's band per finger (``f_min_i = G |t_i| + f_offset``,
+  ``f_max_i = f_min_i + w``) and low-pass filters; thumb adduction and the other joints stay
+  at the pre-grasp posture.
+
+Neither detects a support: the experiment script releases them when the object touches the
+support or the person takes it (an oracle the synergy controller does not get). Both run
+one step per sensor frame in their own thread, over the real drivers, like ``GraspLoop``.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import numpy as np
+
+import fts3
+from controller.law import ACTIVE_FINGERS, GraspType, Mode
+from controller.loop import HandLike, SensorsLike
+from controller.params import ControllerParams
+from rh8d.description import ACTUATOR_RANGES, FINGERS, FLEXION_ACTUATOR
+from synergy import PostureDecoder
+
+#: Grasp-size change per frame of the open-loop closing and opening, m.
+OPEN_LOOP_STEP_M = 0.001
+#: Flexion change per newton of force error per frame of the per-finger controller, rad/N.
+PER_FINGER_GAIN_RAD_PER_N = 0.01
+#: Wall seconds to wait for a sensor frame.
+FRAME_TIMEOUT_S = 2.0
+
+
+class _FrameLoop:
+    """One command per sensor frame in a thread; subclasses say what to command."""
+
+    name = "baseline"
+
+    def __init__(self, hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder,
+                 params: ControllerParams) -> None:
+        self._hand, self._sensors, self._decoder, self.params = hand, sensors, decoder, params
+        self._lock = threading.Lock()
+        self._mode = Mode.OPEN
+        self._grasp_type = GraspType.TRIPOD
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._error: BaseException | None = None
+
+    @property
+    def mode(self) -> Mode:
+        with self._lock:
+            return self._mode
+
+    def grasp(self, grasp_type: GraspType | str) -> None:
+        with self._lock:
+            self._grasp_type = GraspType(grasp_type)
+            self._mode = Mode.GRASP
+
+    def release(self) -> None:
+        with self._lock:
+            if self._mode is Mode.GRASP:
+                self._mode = Mode.RELEASE
+
+    def detects_support(self) -> bool:
+        return False
+
+    def check(self) -> None:
+        if self._error is not None:
+            self.close()
+
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name=f"{self.name}-loop",
+                                        daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        """Stop the thread; raise what stopped it, if it stopped on an error."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(5.0)
+            self._thread = None
+        if self._error is not None:
+            err, self._error = self._error, None
+            raise err
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                frame = self._sensors.wait_frame(FRAME_TIMEOUT_S)
+                forces = fts3.decompose(frame, self._sensors.settings)
+                with self._lock:
+                    targets = self._step(forces)
+                self._hand.command(targets)
+        except BaseException as err:  # surfaced by close()
+            self._error = err
+
+    def _posture(self, size_m: float) -> dict[str, float]:
+        return dict(self._decoder.decode(self._grasp_type.value, size_m).targets)
+
+    def _step(self, forces: fts3.FingertipForces) -> Mapping[str, float]:
+        raise NotImplementedError
+
+
+class OpenLoopGrasp(_FrameLoop):
+    """Close the synergy posture to ``size_m`` and hold it (open again on release)."""
+
+    def __init__(self, hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder,
+                 params: ControllerParams, size_m: float, name: str) -> None:
+        super().__init__(hand, sensors, decoder, params)
+        self.name = name
+        self._open = params.size_range_m[1]
+        self._target = float(np.clip(size_m, *params.size_range_m))
+        self._size = self._open
+
+    def holding(self) -> bool:
+        with self._lock:
+            return self._mode is Mode.GRASP and self._size <= self._target
+
+    def _step(self, forces: fts3.FingertipForces) -> Mapping[str, float]:
+        if self._mode is Mode.GRASP:
+            self._size = max(self._size - OPEN_LOOP_STEP_M, self._target)
+        elif self._mode is Mode.RELEASE:
+            self._size = min(self._size + OPEN_LOOP_STEP_M, self._open)
+            if self._size >= self._open:
+                self._mode = Mode.OPEN
+        return self._posture(self._size)
+
+
+class PerFingerForce(_FrameLoop):
+    """Each active finger's flexion follows its own force error (no synergy, no support)."""
+
+    name = "per_finger"
+
+    def __init__(self, hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder,
+                 params: ControllerParams) -> None:
+        super().__init__(hand, sensors, decoder, params)
+        self._open = self._posture(params.size_range_m[1])
+        self._targets = dict(self._open)
+        self._fn = np.zeros(len(FINGERS))
+        self._ft = np.zeros(len(FINGERS))
+        self._in_band = False
+
+    def holding(self) -> bool:
+        with self._lock:
+            return self._mode is Mode.GRASP and self._in_band
+
+    def _step(self, forces: fts3.FingertipForces) -> Mapping[str, float]:
+        p = self.params
+        active = list(ACTIVE_FINGERS[self._grasp_type])
+        fn = np.nan_to_num(forces.normal_n)
+        ft = np.linalg.norm(np.nan_to_num(forces.tangential_n), axis=1)
+        self._fn = p.alpha_normal * fn + (1 - p.alpha_normal) * self._fn
+        self._ft = p.alpha_tangential * ft + (1 - p.alpha_tangential) * self._ft
+        if self._mode is Mode.GRASP:
+            f_min = p.gain * self._ft + p.force_offset_n
+            in_band = True
+            for i in active:
+                joint = FLEXION_ACTUATOR[FINGERS[i]]
+                error = 0.0
+                if self._fn[i] < f_min[i]:
+                    error = f_min[i] - self._fn[i]
+                elif self._fn[i] > f_min[i] + p.band_n:
+                    error = f_min[i] + p.band_n - self._fn[i]
+                in_band = in_band and error <= 0.0
+                rng = ACTUATOR_RANGES[joint]
+                self._targets[joint] = float(np.clip(
+                    self._targets[joint] + PER_FINGER_GAIN_RAD_PER_N * error,
+                    rng.lower, rng.upper))
+            self._in_band = in_band
+        elif self._mode is Mode.RELEASE:
+            opened = True
+            for joint, angle in self._open.items():
+                step = float(np.clip(angle - self._targets[joint], -0.02, 0.02))
+                self._targets[joint] += step
+                opened = opened and abs(angle - self._targets[joint]) < 1e-9
+            if opened:
+                self._mode = Mode.OPEN
+        return self._targets
+
+
+def open_loop_factory(size_m: float, name: str) -> Callable[..., OpenLoopGrasp]:
+    """A controller factory for the experiment rig: open loop at ``size_m``."""
+    def make(hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder, arm: object,
+             params: ControllerParams, log: Path | None) -> OpenLoopGrasp:
+        return OpenLoopGrasp(hand, sensors, decoder, params, size_m, name)
+    return make
+
+
+def per_finger_factory(hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder,
+                       arm: object, params: ControllerParams,
+                       log: Path | None) -> PerFingerForce:
+    """A controller factory for the experiment rig: per-finger force control."""
+    return PerFingerForce(hand, sensors, decoder, params)
+
+
