@@ -51,6 +51,7 @@ from rh8d.link import Link
 from rh8d.protocol import (
     BROADCAST_ID,
     HEADER,
+    MAX_ID,
     PROTOCOL_VERSION,
     Instruction,
     ProtocolError,
@@ -61,6 +62,7 @@ from rh8d.protocol import (
     encode_bulk_write,
     encode_clear,
     encode_factory_reset,
+    encode_instruction,
     encode_ping,
     encode_read,
     encode_reboot,
@@ -226,7 +228,7 @@ class Bus:
         self, id: int, registers: Iterable[Register] | Block, *, alerts: bool = True
     ) -> dict[str, int]:
         """Several registers of one device with one READ of the block that spans them."""
-        block, extract, _ = self._codec(registers)
+        block, extract, _, _ = self._codec(registers)
         (packet,) = self._transact(
             encode_read(id, block.address, block.length), [(id, block.length)], alerts=alerts
         )
@@ -252,7 +254,7 @@ class Bus:
         ``registers`` may be a planned :class:`~rh8d.control_table.Block` (planned once, read
         every cycle).
         """
-        block, extract, _ = self._codec(registers)
+        block, extract, _, _ = self._codec(registers)
         packets = self._transact(
             encode_sync_read(ids, block.address, block.length),
             [(id, block.length) for id in ids],
@@ -268,9 +270,14 @@ class Bus:
         ``values`` is ``{id: {register name: value}}``, the shape :meth:`sync_read` returns;
         every id must give every register (ValueError otherwise, and nothing is sent).
         """
-        block, _, pack = self._codec(registers)
-        data = {id: pack(regs) for id, regs in values.items()}
-        self._transact(encode_sync_write(block.address, block.length, data), [], alerts=False)
+        block, _, pack, rows = self._codec(registers)
+        params = rows(values)
+        if params is None:  # not the usual case: the plain path encodes it or says what is wrong
+            data = {id: pack(regs) for id, regs in values.items()}
+            request = encode_sync_write(block.address, block.length, data)
+        else:
+            request = encode_instruction(BROADCAST_ID, Instruction.SYNC_WRITE, params)
+        self._transact(request, [], alerts=False)
 
     def bulk_read(
         self, requests: Mapping[int, Iterable[Register]], *, alerts: bool = True
@@ -306,7 +313,7 @@ class Bus:
         """The block to read or write; a Block passed in is compiled once and kept."""
         if not isinstance(registers, Block):
             block = plan_block(registers)
-            return BlockCodec(block, block.extract, block.pack)
+            return BlockCodec(block, block.extract, block.pack, _no_rows)
         cached = self._compiled.get(id(registers))
         if cached is None or cached.block is not registers:
             if len(self._compiled) >= _COMPILED_LIMIT:
@@ -523,11 +530,21 @@ def _max_stuffed(length: int) -> int:
 
 
 class BlockCodec(NamedTuple):
-    """A block with its extract and pack, as plain methods or compiled to ``struct`` calls."""
+    """A block with its extract and pack, as plain methods or compiled to ``struct`` calls.
+
+    ``rows`` gives the parameters of a SYNC_WRITE of ``{id: {name: value}}`` (address, length,
+    then each id and its data) with one ``struct`` call, or None when the plain path must
+    encode them (anything unusual: it raises the control table's and the codec's errors).
+    """
 
     block: Block
     extract: Callable[[bytes], dict[str, int]]
     pack: Callable[[Mapping[str, int]], bytes]
+    rows: Callable[[Mapping[int, Mapping[str, int]]], bytes | None]
+
+
+def _no_rows(values: Mapping[int, Mapping[str, int]]) -> None:
+    return None
 
 
 def compile_block(block: Block) -> BlockCodec:
@@ -541,7 +558,7 @@ def compile_block(block: Block) -> BlockCodec:
     layout, at, gaps = ["<"], block.address, False
     for register in fields:
         if register.address < at:
-            return BlockCodec(block, block.extract, block.pack)
+            return BlockCodec(block, block.extract, block.pack, _no_rows)
         gaps = gaps or register.address > at
         layout.append(f"{register.address - at}x{_STRUCT_CODE[register.size, register.signed]}")
         at = register.end
@@ -565,8 +582,32 @@ def compile_block(block: Block) -> BlockCodec:
                 return block.pack(values)
         return codec.pack(*row)
 
-    writable = not gaps and all(r.access == "rw" for r in fields)
-    return BlockCodec(block, extract, pack if writable else block.pack)
+    head = struct.pack("<HH", block.address, block.length)
+    row_layout = "B" + "".join(layout[1:])
+    row_structs: dict[int, struct.Struct] = {}
+
+    def rows(values: Mapping[int, Mapping[str, int]]) -> bytes | None:
+        flat: list[int] = []
+        for id, row in values.items():
+            if type(id) is not int or not 0 <= id <= MAX_ID or row.keys() != name_set:
+                return None
+            flat.append(id)
+            for name, (low, high) in zip(names, ranges, strict=True):
+                value = row[name]
+                if type(value) is not int or not low <= value <= high:
+                    return None
+                flat.append(value)
+        count = len(values)
+        if not count:
+            return None
+        rows_struct = row_structs.get(count)
+        if rows_struct is None:
+            rows_struct = row_structs[count] = struct.Struct("<" + row_layout * count)
+        return head + rows_struct.pack(*flat)
+
+    if not gaps and all(r.access == "rw" for r in fields):
+        return BlockCodec(block, extract, pack, rows)
+    return BlockCodec(block, extract, block.pack, _no_rows)
 
 
 def _pack(values: Mapping[Register, int]) -> tuple[Block, bytes]:

@@ -22,7 +22,7 @@ from rh8d.control_table import (
 )
 from rh8d.errors import BusTimeoutError, CrcError, HardwareFault
 from rh8d.latency import LatencyTimerWarning, check_latency, fix_command, usb_serial_name
-from rh8d.protocol import BROADCAST_ID
+from rh8d.protocol import BROADCAST_ID, Instruction, encode_instruction, encode_sync_write
 from rh8d.virtual import Faults, VirtualHand
 from rh8d.virtual.firmware import ACTUATOR_DEFAULTS
 
@@ -282,6 +282,35 @@ def test_only_tiled_writable_blocks_get_a_compiled_pack() -> None:
     assert compile_block(goal).pack != goal.pack
     for refused in (plan_block(_WRITABLE_RUNS[-2]), plan_block(_WRITABLE_RUNS[-1])):
         assert compile_block(refused).pack == refused.pack
+        assert compile_block(refused).rows({31: {r.name: 0 for r in refused.registers}}) is None
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.data())
+def test_compiled_sync_write_rows_equal_the_codecs_packet(data: st.DataObject) -> None:
+    """A SYNC_WRITE from ``rows`` is byte for byte the codec's ``encode_sync_write`` of the
+    control table's ``pack``; rows refuse (None) whatever the plain path would refuse."""
+    block = plan_block(data.draw(st.sampled_from(_WRITABLE_RUNS[:-2])))
+    names = [r.name for r in block.registers]
+    raw = st.integers(-5, 70000) | st.sampled_from([0, 4095, 1023, 0xFD, 0xFF])
+    valid = data.draw(st.booleans())
+    ids = data.draw(st.lists(st.integers(0, 252) if valid else st.integers(-1, 255),
+                             min_size=1 if valid else 0, max_size=10, unique=True))
+    values = {id: {n: data.draw(st.integers(*r.range) if valid else raw)
+                   for n, r in zip(names, block.registers, strict=True)} for id in ids}
+    params = compile_block(block).rows(values)
+
+    def plain() -> object:
+        packed = {id: block.pack(row) for id, row in values.items()}
+        return encode_sync_write(block.address, block.length, packed)
+
+    if valid:
+        assert params is not None  # the usual case takes the fast path
+    if params is not None:
+        assert encode_instruction(BROADCAST_ID, Instruction.SYNC_WRITE, params) == plain()
+    else:
+        with pytest.raises((ValueError, TypeError)):
+            plain()
 
 
 # At wire speed (the emulator paces its replies at 1 Mbps, as the hand does).
