@@ -3,12 +3,14 @@
 
 One cycle = one SYNC_READ of the 40-byte state block from address 30 for the eight actuators
 (every register of it decoded) plus one SYNC_WRITE of goal position and speed (4 bytes from
-30). Each workload runs ``R`` times for about ``S`` seconds; the script prints cycles a second
-and CPU seconds a cycle (``time.process_time``: this process only, the emulator runs in its
-own) as the median and min..max over the runs, for ``rh8d.bus.Bus``, for ``rh8d.RH8D``
-(the same packets plus the conversion to radians), and for ROBOTIS's ``dynamixel_sdk``
-(GroupSyncRead / GroupSyncWrite), once against wire-accurate pacing at 1 Mbps and once
-unpaced, then the ratios.
+30). Each workload runs ``R`` times for about ``S`` seconds, the drivers taking turns run by run
+so that a change in the machine's load falls on all of them; the script prints cycles a
+second and CPU seconds a cycle (``time.process_time``: this process only, the emulator runs
+in its own) as the median and min..max over the runs, for ``rh8d.bus.Bus``, for
+``rh8d.RH8D`` (the same packets plus the conversion to radians), and for ROBOTIS's
+``dynamixel_sdk`` (GroupSyncRead / GroupSyncWrite), once against wire-accurate pacing at
+1 Mbps and once unpaced, then the ratios and the load average (1 min) before and after.
+On a shared machine, compare ratios from the same run rather than absolute figures.
 
 Targets (issue 2): paced, >= 95 % of the wire limit's cycle rate at <= 1/10 of the
 reference's CPU a cycle; unpaced, >= the reference's cycles a second at <= 1/2 its CPU.
@@ -17,6 +19,7 @@ reference's CPU a cycle; unpaced, >= the reference's cycles a second at <= 1/2 i
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import statistics
 import subprocess
@@ -63,23 +66,15 @@ def wire_limit_s(return_delay_s: float, baudrate: int = 1_000_000) -> float:
     return wire_bytes * 10 / baudrate + len(IDS) * return_delay_s
 
 
-def measure(
-    cycle: Callable[[], None], runs: int, seconds: float
-) -> tuple[list[float], list[float]]:
-    """Cycles a second and CPU seconds a cycle, one value per run."""
-    for _ in range(20):
+def measure(cycle: Callable[[], None], seconds: float) -> tuple[float, float]:
+    """Cycles a second and CPU seconds a cycle of one run."""
+    n = 0
+    wall, cpu = time.perf_counter(), time.process_time()
+    while time.perf_counter() - wall < seconds:
         cycle()
-    rates, cpus = [], []
-    for _ in range(runs):
-        n = 0
-        wall, cpu = time.perf_counter(), time.process_time()
-        while time.perf_counter() - wall < seconds:
-            cycle()
-            n += 1
-        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        rates.append(n / wall)
-        cpus.append(cpu / n)
-    return rates, cpus
+        n += 1
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    return n / wall, cpu / n
 
 
 Driver = tuple[Callable[[], None], Callable[[], None], Callable[[], str]]
@@ -160,16 +155,25 @@ def main() -> None:
         with sim(paced) as port:
             with Bus(port) as probe:
                 delay_s = 2e-6 * max(probe.read(id, RETURN_DELAY) for id in IDS)
-            results, trouble = {}, {}
-            for name, make in drivers.items():
-                cycle, close, report = make(port)
-                try:
-                    results[name] = measure(cycle, args.runs, args.seconds)
-                    trouble[name] = report()
-                finally:
+            opened = {name: make(port) for name, make in drivers.items()}
+            results: dict[str, tuple[list[float], list[float]]] = {n: ([], []) for n in opened}
+            load = os.getloadavg()[0]
+            try:
+                for cycle, _, _ in opened.values():
+                    for _ in range(20):
+                        cycle()
+                for _ in range(args.runs):
+                    for name, (cycle, _, _) in opened.items():
+                        rate, cpu = measure(cycle, args.seconds)
+                        results[name][0].append(rate)
+                        results[name][1].append(cpu)
+                trouble = {name: report() for name, (_, _, report) in opened.items()}
+            finally:
+                for _, close, _ in opened.values():
                     close()
         title = "paced at 1 Mbps" if paced else "unpaced"
-        print(f"\n{title}: median (min..max) of {args.runs} runs of {args.seconds:g} s")
+        print(f"\n{title}: median (min..max) of {args.runs} runs of {args.seconds:g} s; "
+              f"load average {load:.2f} before, {os.getloadavg()[0]:.2f} after")
         if paced:
             limit = 1 / wire_limit_s(delay_s)
             print(f"  wire limit: {limit:.1f} cycles/s")
