@@ -23,6 +23,7 @@ After :func:`decompose`, ``normal_n`` is compression positive whatever the conve
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -71,10 +72,15 @@ class SensorSettings(BaseModel):
         """Settings from a JSON file; a typo or a bad value is a pydantic ValidationError."""
         return cls.model_validate_json(Path(path).read_text(encoding="utf-8"))
 
-    def _maps(self) -> tuple[npt.NDArray[np.intp], FloatArray]:
-        columns = np.array([s.columns() for s in self.sensors], dtype=np.intp)
-        signs = np.array([s.signs() for s in self.sensors], dtype=np.float64)
-        return columns, signs
+
+@lru_cache(maxsize=32)
+def _maps(settings: SensorSettings) -> tuple[npt.NDArray[np.intp], FloatArray]:
+    """Column index and sign arrays (5, 3), read-only, cached as every frame needs them
+    (outside the model: a cached attribute would leak into its copies and ``==``)."""
+    columns = np.array([s.columns() for s in settings.sensors], dtype=np.intp)
+    signs = np.array([s.signs() for s in settings.sensors], dtype=np.float64)
+    columns.flags.writeable = signs.flags.writeable = False
+    return columns, signs
 
 
 #: The defaults documented above.
@@ -97,7 +103,7 @@ def pad_from_sensor(
     frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FloatArray:
     """Forces on each pad in its pad frame, from sensor columns. Axes never mix NaNs."""
-    columns, signs = settings._maps()
+    columns, signs = _maps(settings)
     return np.asarray(signs * _forces(frame_or_forces)[_ROWS, columns], dtype=np.float64)
 
 
@@ -105,7 +111,7 @@ def sensor_from_pad(
     forces_pad_n: npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FloatArray:
     """The inverse: what the board reads for given pad-frame forces (for simulators)."""
-    columns, signs = settings._maps()
+    columns, signs = _maps(settings)
     raw = np.empty((N_SENSORS, 3))
     raw[_ROWS, columns] = signs * _forces(forces_pad_n)
     return raw
