@@ -81,6 +81,10 @@ _STRUCT_CODE = {(1, False): "B", (1, True): "b", (2, False): "H", (2, True): "h"
                 (4, False): "I", (4, True): "i"}
 
 
+#: Where a transaction puts each reply's decoded values as it comes: (values by id, extract).
+Into = tuple[dict[int, dict[str, int]], Callable[[bytes], dict[str, int]]] | None
+
+
 def device_name(id: int) -> str | None:
     """What device ``id`` is on an RH8D: a joint name, "main board", or None."""
     for board in (30, 40):
@@ -255,12 +259,14 @@ class Bus:
         every cycle).
         """
         block, extract, _, _ = self._codec(registers)
-        packets = self._transact(
+        values: dict[int, dict[str, int]] = {}
+        self._transact(
             encode_sync_read(ids, block.address, block.length),
             [(id, block.length) for id in ids],
             alerts=alerts,
+            into=(values, extract),
         )
-        return {p.id: extract(p.params) for p in packets}
+        return values
 
     def sync_write(
         self, registers: Iterable[Register] | Block, values: Mapping[int, Mapping[str, int]]
@@ -324,10 +330,18 @@ class Bus:
     # The transaction.
 
     def _transact(
-        self, request: bytes, replies: Sequence[tuple[int, int]], *, alerts: bool
+        self,
+        request: bytes,
+        replies: Sequence[tuple[int, int]],
+        *,
+        alerts: bool,
+        into: Into = None,
     ) -> list[StatusPacket]:
+        """The replies to ``request``; with ``into`` = (values, extract), also each reply's
+        ``extract(params)`` in ``values`` by id, done as it comes (the last reply is all that
+        is left to decode once it is in). ``values`` holds nothing usable if this raises."""
         with self._lock:
-            packets = self._with_retries(request, replies)
+            packets = self._with_retries(request, replies, into)
             if alerts:
                 for packet in packets:
                     if packet.alert:
@@ -342,14 +356,14 @@ class Bus:
         return packet.params[0]
 
     def _with_retries(
-        self, request: bytes, replies: Sequence[tuple[int, int]]
+        self, request: bytes, replies: Sequence[tuple[int, int]], into: Into = None
     ) -> list[StatusPacket]:
         stats = self._stats
         for attempt in range(self.retries + 1):
             if attempt:
                 stats.retries += 1
             try:
-                packets = self._attempt(request, replies)
+                packets = self._attempt(request, replies, into)
             except (BusTimeoutError, CrcError) as exc:
                 error = exc
                 self._drain()
@@ -364,7 +378,9 @@ class Bus:
         stats.failed += 1
         raise error
 
-    def _attempt(self, request: bytes, replies: Sequence[tuple[int, int]]) -> list[StatusPacket]:
+    def _attempt(
+        self, request: bytes, replies: Sequence[tuple[int, int]], into: Into
+    ) -> list[StatusPacket]:
         link = self._link
         if replies:  # a request nobody answers leaves nothing stale to drop
             link.discard_input()
@@ -403,6 +419,8 @@ class Bus:
                 missing.append(id)
             else:
                 packets.append(packet)
+                if into is not None:
+                    into[0][id] = into[1](packet.params)
         if missing:
             self._missing(missing)
         return packets
