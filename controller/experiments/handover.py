@@ -7,9 +7,10 @@ from controller.experiments.runner import Experiment, Run
 
 
 def script(run: Run) -> None:
-    """Pick, turn, carry it towards the person; they take it from below; the hand lets go."""
+    """Pick, turn it a quarter turn about the vertical (it stays upright, as in the paper),
+    carry it towards the person; they take it from below; the hand lets go."""
     run.pick()
-    run.turn((0.0, 1.0, 0.0), math.pi / 2)
+    run.turn((0.0, 0.0, 1.0), math.pi / 2)
     run.transport((0.0, -0.20, 0.05))
     run.handover()
 

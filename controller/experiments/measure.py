@@ -21,8 +21,9 @@ import numpy as np
 from controller.law import Mode
 from rh8d.virtual.simulation import Simulation
 
-#: An object this far (m) from where the hand held it has left the grasp.
-DROP_DISTANCE_M = 0.03
+#: An object this far (m) from where the hand held it after the lift has left the grasp
+#: (so has one that touches the table or the box while carried).
+DROP_DISTANCE_M = 0.05
 #: Phases in which the object is carried (slip and drop are judged there).
 CARRY_PHASES = ("lift", "transport", "hold")
 
@@ -100,9 +101,11 @@ class Recorder:
                 s.hold_normal_sum += float(normals.mean())
                 s.hold_frames += 1
                 here = self._in_hand()
-                if s.carry_ref is None:
-                    s.carry_ref = here
-                if float(np.linalg.norm(here - s.carry_ref)) > DROP_DISTANCE_M:
+                if phase != "lift" and s.carry_ref is None:
+                    s.carry_ref = here  # where the lift left it in the hand
+                if s.carry_ref is not None and (
+                        float(np.linalg.norm(here - s.carry_ref)) > DROP_DISTANCE_M
+                        or self._touching()):
                     s.dropped = True
                 if phase == "transport":
                     if s.transport_ref is None:

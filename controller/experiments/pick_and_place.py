@@ -3,11 +3,14 @@ from __future__ import annotations
 
 from controller.experiments.runner import Experiment, Run
 
+TRANSPORT_S = 5.0
+DIRECTION = (0.0, -0.25, 0.0)
+
 
 def script(run: Run) -> None:
     """Pick, transport sideways, lower until the support is felt, let go, retreat."""
     run.pick()
-    run.transport((0.0, -0.25, 0.0), duration_s=5.0)
+    run.transport(DIRECTION, duration_s=TRANSPORT_S)
     run.place()
 
 

@@ -7,9 +7,10 @@ from controller.experiments.runner import Experiment, Run
 
 
 def script(run: Run) -> None:
-    """Pick with thumb and index, roll it over, carry it to the person, who takes it."""
+    """Pick with thumb and index, turn it half round about the vertical, carry it to the
+    person, who takes it from below."""
     run.pick()
-    run.turn((0.0, 1.0, 0.0), math.pi)
+    run.turn((0.0, 0.0, 1.0), math.pi)
     run.transport((0.0, -0.20, 0.0))
     run.handover()
 

@@ -4,9 +4,9 @@
 The grasp axis (thumb to index) runs along world x, the palm faces down
 (``rh8d.virtual.world.TOP_GRASP``). The hand is placed so that, at the decoder's posture for
 the object's width, the thumb pad and the mean of the finger pads sit on either side of
-the object's axis, ``BELOW_TOP_M`` under its top. On a wide box the tripod would land the
-ring finger (which curls with the middle one) on the object before the index, so the hand
-is shifted along the finger row until the ring finger clears the object's side.
+the object's axis, ``BELOW_TOP_M`` under its top. In a tripod the ring finger curls with the
+middle one and would land on a wide object before the index, so the hand is shifted along
+the finger row until the ring finger clears the object's side.
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def place(world: World, decoder: PostureDecoder, grasp_type: str,
     contact = posture(decoder, grasp_type, 2 * half_x + 0.004)
     fingers = (0, 0, 1, 2) if grasp_type != "pinch" else (0, 1)
     y_shift = 0.0
-    if grasp_type != "pinch" and spec.shape == "box":
+    if grasp_type != "pinch":
         pads, _ = world.pad_frames_at(contact)
         row = pads @ TOP_GRASP.T  # pad positions rotated into the world
         ring_from_centre = row[3, 1] - row[list(fingers), 1].mean()

@@ -48,7 +48,7 @@ CURRENT_LIMIT_MA = round(STALL_CURRENT_MA)
 #: Settings tuned on the virtual hand (see docs in controller/experiments/__init__.py):
 #: used until controller.params carries them as its defaults.
 TUNED_PARAMS = ControllerParams(
-    gain=2.0, k_grasp_m_per_n=0.002, band_n=0.25, support_min_n=0.3, carry_frames=25,
+    gain=2.0, k_grasp_m_per_n=0.002, band_n=1.0, support_min_n=0.3, carry_frames=25,
     support_debounce=5,
 )
 

@@ -50,11 +50,15 @@ RELEASE_MAX_S = 6.0
 SETTLE_S = 2.0
 #: The lift, m, and how long it takes, s.
 LIFT_M = 0.10
-LIFT_S = 5.0
+LIFT_S = 8.0
+#: Simulated seconds the arm holds still after the lift (the object settles in the grasp).
+AFTER_LIFT_S = 1.0
 #: Lowering speed while feeling for the support, m/s.
 LOWER_SPEED_M_S = 0.03
 #: Height over its place on the table at which the person offers an object, m.
 OFFER_HEIGHT_M = 0.15
+#: How hard the person holds the offered object, N (gently: it centres itself in the grasp).
+OFFER_FORCE_N = 1.0
 
 
 @dataclass(frozen=True)
@@ -121,7 +125,7 @@ class Run:
         self._phase("lift")
         self.lift_m = height_m
         self.rig.arm.shift((0.0, 0.0, height_m), LIFT_S)
-        self.rig.arm.hold(0.5)
+        self.rig.arm.hold(AFTER_LIFT_S)
         self.rig.wait_arm()
 
     def pick(self) -> None:
@@ -269,7 +273,7 @@ def _stage(rig: VirtualRig, experiment: Experiment, grasp_type: str) -> GraspPla
     world.reset(position=position, flange_pos=placement.approach_pos,
                 flange_quat=placement.flange_quat, q8=pre)
     if position is not None:
-        rig.person.offer(position)
+        rig.person.offer(position, max_force_n=OFFER_FORCE_N)
     return placement
 
 
