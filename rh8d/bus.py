@@ -467,7 +467,8 @@ class Bus:
         None when the reply of a ``later`` id comes instead: ``id`` is missing (silent).
         """
         buf, stats = self._rx, self._stats
-        self._fill(_PREFIX, _PREFIX, deadline, id)
+        if len(buf) < _PREFIX:
+            self._fill(_PREFIX, _PREFIX, deadline, id)
         start = buf.find(HEADER)
         while start != 0:  # resync: whatever precedes a header is line noise
             dropped = len(buf) - 3 if start < 0 else start
@@ -482,7 +483,8 @@ class Bus:
             self._framing_error(id, f"expected a reply from id {id} with {length} bytes of data, "
                                 f"got a prefix naming id {buf[4]} and length {announced}")
         total = _PREFIX + announced
-        self._fill(total, total, deadline, id)
+        if len(buf) < total:
+            self._fill(total, total, deadline, id)
         frame = bytes(buf[:total])
         del buf[:total]
         packet = _status_packet(frame)
