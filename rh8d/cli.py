@@ -92,11 +92,8 @@ def _scan(args: argparse.Namespace) -> int:
 
 def _state(args: argparse.Namespace) -> int:
     try:
-        hand = RH8D.open(args.port, args.side, baudrate=args.baudrate)
-        try:
-            state = hand.read_state()
-        finally:
-            hand.bus.close()  # only looking: leave the joints as they are
+        with RH8D.open(args.port, args.side, baudrate=args.baudrate) as hand:
+            state = hand.read_state()  # closing writes nothing: the joints stay as they are
     except (BusError, serial.SerialException) as exc:
         print(f"rh8d state: {exc}", file=sys.stderr)
         return 1
