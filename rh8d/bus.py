@@ -9,10 +9,14 @@ How a transaction runs, and why:
   answer a new question (a request nobody answers is just written).
 * Replies are read through a :class:`~rh8d.link.Link`: a ``select`` bounded by the
   transaction's deadline (never a spin), then every byte that is in; each reply is parsed
-  from the 7-byte prefix and the length it announces. Of a SYNC or BULK read that comes at
-  wire speed, the replies between the first and the last are waited for with one sleep of
-  their wire time: three wake-ups instead of one per servo, and the middle replies are
-  decoded while the last is still on the wire.
+  from the 7-byte prefix and the length it announces, and its values decoded as it comes.
+* A SYNC or BULK read of more than two devices whose replies come at wire speed (the bus
+  checks: no more bytes than the wire could carry since the request) sleeps through all
+  replies but the last, from when the request left the wire (after our own unanswered
+  requests before it): two wake-ups instead of one per servo, and those replies are
+  decoded while the last is still on the wire. The first chained read, and any after
+  replies came faster than a wire could carry them (an unpaced emulator), waits for the
+  first reply before it decides.
 * A transaction's budget is the wire time (10 bits a byte at ``baudrate``) of the request
   and every expected reply, one ``return_delay_s`` per reply, and ``latency_s`` of
   allowance for USB and OS scheduling; no read waits past the deadline it sets, and none
