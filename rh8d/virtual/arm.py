@@ -59,9 +59,13 @@ def quat_from_matrix(rotation: FloatArray) -> FloatArray:
 
 
 def rotate_about_world(quat: FloatArray, axis: Vec, angle_rad: float) -> FloatArray:
-    """``quat`` turned by ``angle_rad`` about a world axis (through the flange)."""
+    """``quat`` turned by ``angle_rad`` about a world axis (any non-zero length)."""
+    a = np.asarray(axis, dtype=np.float64)
+    norm = float(np.linalg.norm(a))
+    if not norm > 0:
+        raise ArmError(f"a rotation axis must not be zero, got {a}")
     turn = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(turn, np.asarray(axis, dtype=np.float64), angle_rad)
+    mujoco.mju_axisAngle2Quat(turn, a / norm, angle_rad)
     out = np.zeros(4)
     mujoco.mju_mulQuat(out, turn, quat)
     return out

@@ -1,0 +1,134 @@
+# The paper's experiments on the full virtual stack (physics, ptys, drivers, decoder, GraspLoop).
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from controller.experiments import EXPERIMENTS, Outcome, RunConfig, run_experiment
+from controller.experiments.cli import main as cli_main
+from controller.experiments.runner import Experiment, Run
+from controller.runlog import read_run
+from rh8d.virtual.arm import min_jerk, rotate_about_world, slerp
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _run(name: str, tmp_path: Path, experiment: Experiment | None = None) -> Outcome:
+    return run_experiment(experiment or EXPERIMENTS[name], RunConfig(out_dir=tmp_path))
+
+
+def _held_and_let_go_at_the_support(outcome: Outcome) -> None:
+    assert outcome.error == ""
+    assert outcome.lifted and outcome.lift_mm > 50.0
+    assert not outcome.dropped
+    assert not outcome.early_release, "let go before the support or the push"
+    assert outcome.released and 0.0 <= outcome.release_delay_s < 2.0
+    assert not outcome.crushed
+
+
+@pytest.mark.slow
+def test_pick_and_place_holds_the_bottle_and_lets_go_on_the_table(tmp_path: Path) -> None:
+    outcome = _run("pick_and_place", tmp_path)
+    _held_and_let_go_at_the_support(outcome)
+    assert outcome.mass_kg == pytest.approx(0.380)
+    # Slip during transport is measured from the physics, not the sensors (see the report:
+    # the paper's 5 mm is not reached yet; this bounds the regression).
+    assert math.isfinite(outcome.slip_mm) and outcome.slip_mm < 20.0
+    assert 0.5 < outcome.mean_normal_n <= outcome.peak_normal_n
+    # The run log replays and the plot is a PNG; the log's cycles cover the whole run.
+    run = read_run(outcome.log)
+    assert len(run.commands) > 0.9 * outcome.sim_s / 0.02
+    assert Path(outcome.plot).read_bytes()[:8] == PNG_MAGIC
+    data = json.loads(outcome.to_json())
+    for key in ("lifted", "lift_mm", "slip_mm", "dropped", "peak_normal_n", "mean_normal_n",
+                "released", "release_delay_s", "crushed", "wall_s"):
+        assert key in data
+
+
+@pytest.mark.slow
+def test_pinch_handover_lets_go_only_when_the_person_pushes(tmp_path: Path) -> None:
+    outcome = _run("pinch_handover", tmp_path)
+    _held_and_let_go_at_the_support(outcome)
+    assert outcome.grasp_type == "pinch"
+
+
+def _shaken(run: Run) -> None:
+    """Pick the brick, then carry it back and forth fast, never set down: each 15 cm move in
+    0.8 s peaks at 5.77 d / T^2 = 1.35 m/s^2 (min-jerk), ten times the experiments'."""
+    run.pick()
+    for offset in ((0.0, -0.15, 0.0), (0.0, 0.15, 0.0), (0.0, -0.15, 0.05)):
+        run.transport(offset, duration_s=0.8)
+
+
+@pytest.mark.slow
+def test_transport_accelerations_never_trigger_a_release(tmp_path: Path) -> None:
+    shaken = Experiment("shaken", "carry the brick fast", "foam_brick", "pinch", _shaken)
+    outcome = _run("shaken", tmp_path, shaken)
+    assert outcome.error == ""
+    assert outcome.lifted and not outcome.dropped
+    assert not outcome.early_release and not outcome.released
+
+
+@pytest.mark.slow
+def test_example_program_prints_the_outcome_as_json(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    status = cli_main(EXPERIMENTS["pinch_handover"], ["--headless", "--json",
+                                                      "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    data = json.loads(out[:out.rindex("}") + 1])
+    assert status == (0 if data["success"] else 1)
+    assert data["experiment"] == "pinch_handover" and data["object"] == "foam_brick"
+    assert out.strip().splitlines()[-1].startswith("pinch_handover [")
+    assert (tmp_path / "pinch_handover.mcap").exists()
+    assert (tmp_path / "pinch_handover.png").read_bytes()[:8] == PNG_MAGIC
+
+
+def test_example_program_refuses_half_a_hardware_setup(capsys: pytest.CaptureFixture[str],
+                                                       ) -> None:
+    assert cli_main(EXPERIMENTS["pick_and_place"], ["--port", "/dev/null"]) == 2
+    assert "--sensor-port" in capsys.readouterr().err
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(0.0, 1.0))
+def test_min_jerk_is_monotone_and_point_symmetric(s: float) -> None:
+    assert 0.0 <= min_jerk(s) <= 1.0
+    assert min_jerk(s) + min_jerk(1.0 - s) == pytest.approx(1.0, abs=1e-12)
+    assert min_jerk(min(s + 1e-3, 1.0)) >= min_jerk(s)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3), st.floats(0.05, 3.0),
+       st.floats(0.0, 1.0))
+def test_slerp_turns_by_the_fraction_of_the_angle(axis: list[float], angle: float,
+                                                  s: float) -> None:
+    a = np.array(axis)
+    assume(np.linalg.norm(a) > 0.1)
+    start = np.array([1.0, 0.0, 0.0, 0.0])
+    end = rotate_about_world(start, a, angle)
+    mid = slerp(start, end, s)
+    assert np.linalg.norm(mid) == pytest.approx(1.0, abs=1e-9)
+    turned = 2 * math.acos(min(1.0, abs(float(mid[0]))))
+    assert turned == pytest.approx(s * angle, abs=1e-6)
+
+
+def test_min_jerk_profile_and_slerp_end_points() -> None:
+    s = np.linspace(0.0, 1.0, 101)
+    profile = np.array([min_jerk(x) for x in s])
+    assert profile[0] == 0.0 and profile[-1] == 1.0
+    assert np.all(np.diff(profile) >= 0)
+    # Zero speed at both ends (finite differences), steepest in the middle.
+    assert profile[1] - profile[0] < 1e-4 and profile[-1] - profile[-2] < 1e-4
+    assert np.argmax(np.diff(profile)) in (49, 50)
+    q0 = np.array([1.0, 0.0, 0.0, 0.0])
+    q1 = np.array([math.cos(0.5), 0.0, 0.0, math.sin(0.5)])
+    np.testing.assert_allclose(slerp(q0, q1, 0.0), q0, atol=1e-12)
+    np.testing.assert_allclose(slerp(q0, q1, 1.0), q1, atol=1e-12)
+    half = slerp(q0, q1, 0.5)
+    np.testing.assert_allclose(half, [math.cos(0.25), 0, 0, math.sin(0.25)], atol=1e-12)
