@@ -201,9 +201,10 @@ def format_frame(
     forces = np.asarray(forces_n, dtype=np.float64)
     if forces.shape != (N_SENSORS, 3):
         raise ValueError(f"forces must have shape ({N_SENSORS}, 3), got {forces.shape}")
-    if np.isinf(forces).any():
+    values = forces.ravel().tolist()
+    if math.inf in values or -math.inf in values:  # a third of numpy's isinf().any() here
         raise ValueError("forces must be finite or NaN (absent)")
-    fields = ["" if math.isnan(v) else str(round(v * 1000.0)) for v in forces.ravel().tolist()]
+    fields = ["" if v != v else str(round(v * 1000.0)) for v in values]  # v != v: NaN
     if board_time_s is not None:
         if not (math.isfinite(board_time_s) and board_time_s >= 0):
             raise ValueError(f"board time must be finite and >= 0, got {board_time_s}")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 from fts3 import (
     Command,
@@ -250,11 +251,39 @@ def test_formatter_writes_the_vendor_format() -> None:
     assert format_frame(forces, None, b"\n").startswith(b"@,-1250,0,0,")
 
 
+# Whole millinewtons and their halves (round half to even), signed zeros, NaN, big values.
+_field_values = st.one_of(
+    st.integers(-60_000, 60_000).map(lambda mn: mn / 1000.0),
+    st.integers(-120_000, 120_000).map(lambda half: half / 2000.0),
+    st.sampled_from([0.0, -0.0, -0.0004, 0.0005, -0.0005, math.nan]),
+    st.floats(-1e9, 1e9),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    hnp.arrays(np.float64, (5, 3), elements=_field_values),
+    st.one_of(st.none(), st.floats(0, 1e7)),
+)
+def test_formatter_is_the_vendor_format_field_by_field(
+    forces: np.ndarray, board_time_s: float | None
+) -> None:
+    """The line, spelled out the slow way: whole millinewtons, empty fields for NaN."""
+    fields = ["" if math.isnan(v) else str(round(v * 1000.0)) for v in forces.ravel()]
+    if board_time_s is not None:
+        fields = [*map(str, divmod(round(board_time_s * 1000.0), 1000)), *fields]
+    assert format_frame(forces, board_time_s) == ("@," + ",".join(fields) + ",\r\n").encode()
+
+
 def test_formatter_refuses_what_would_not_parse_back() -> None:
     with pytest.raises(ValueError):
         format_frame(np.zeros((4, 3)))
     with pytest.raises(ValueError):
         format_frame(np.full((5, 3), math.inf))
+    one_inf = np.zeros((5, 3))
+    one_inf[4, 2] = -math.inf
+    with pytest.raises(ValueError):
+        format_frame(one_inf)
     with pytest.raises(ValueError):
         format_frame(np.zeros((5, 3)), -1.0)
     for text in ["", "  ", "#OK @ 5", "two\nlines", "caf\u00e9", "bell\x07"]:
