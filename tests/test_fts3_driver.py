@@ -8,6 +8,9 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 import serial
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 from serial.tools.list_ports_common import ListPortInfo
 
 from fts3 import (
@@ -20,6 +23,7 @@ from fts3 import (
     RejectReason,
     StaleStreamError,
     find_fts3_port,
+    format_frame,
     fts3_ports,
 )
 from rh8d.virtual.fts3_board import (
@@ -420,3 +424,36 @@ def test_board_saturates_at_its_range() -> None:
     (frame,) = FrameParser().feed(line)
     assert isinstance(frame, ForceFrame)
     np.testing.assert_array_equal(frame.forces_n, -30.0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    loads=hnp.arrays(np.float64, (4, 5, 3), elements=st.floats(-40, 40) | st.just(np.nan)),
+    noise=hnp.arrays(np.float64, 3, elements=st.sampled_from([0.0, 0.003, 0.5])),
+    bias=st.floats(-1, 1),
+    present=hnp.arrays(np.bool_, (5, 3)),
+    kind=st.sampled_from(["array", "list", "float32"]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_board_lines_are_the_documented_reading_byte_for_byte(
+    loads: np.ndarray, noise: np.ndarray, bias: float, present: np.ndarray, kind: str, seed: int
+) -> None:
+    """force + bias + noise, saturated, absent axes empty: recomputed the slow way and
+    compared with what arrives through the pty, for every kind of force source output."""
+    outputs = {"array": list(loads), "list": [a.tolist() for a in loads],
+               "float32": [a.astype(np.float32) for a in loads]}[kind]
+    calls = iter(outputs)
+    rng = np.random.default_rng(seed)
+    with (
+        VirtualFTS3Board(paced=False, force_source=lambda _t: next(calls), noise_n=noise,
+                         bias_n=bias, present=present, range_n=30.0, seed=seed) as board,
+        serial.Serial(board.path, timeout=1.0) as port,
+    ):
+        for out in outputs:
+            reading = np.asarray(out, dtype=np.float64) + bias - 0.0
+            if noise.any():
+                reading = reading + rng.normal(0.0, 1.0, (5, 3)) * noise
+            reading = np.where(present, np.clip(reading, -30.0, 30.0), np.nan)
+            expected = format_frame(reading)
+            assert board.emit() == expected
+            assert port.readline() == expected

@@ -39,6 +39,7 @@ from rh8d.virtual.pty import PtyEndpoint
 ForceSource = Callable[[float], npt.ArrayLike]
 
 _COMMAND_POLL_S = 0.05
+_SHAPE = (N_SENSORS, 3)
 
 
 @dataclass(frozen=True)
@@ -111,13 +112,15 @@ class VirtualFTS3Board:
         format_text_line(version)  # refuse a version text that would not parse back
         self._period_s = period_s
         self._noise = _per_axis(noise_n, "noise_n")
+        self._noisy = bool(self._noise.any())
         self._bias = _per_axis(bias_n, "bias_n")
         if not (np.all(self._noise >= 0) and np.all(np.isfinite(self._noise + self._bias))):
             raise ValueError("noise_n must be finite and >= 0, bias_n finite (newtons)")
         if not range_n > 0:
             raise ValueError(f"range_n must be positive, got {range_n}")
         self._range_n = range_n
-        self._present = np.broadcast_to(np.asarray(present, dtype=bool), (N_SENSORS, 3)).copy()
+        self._absent = ~np.broadcast_to(np.asarray(present, dtype=bool), (N_SENSORS, 3))
+        self._all_present = not self._absent.any()
         self._rng = np.random.default_rng(seed)
         self._paced = paced
         self._version = version
@@ -229,7 +232,10 @@ class VirtualFTS3Board:
 
     def _forces_at(self, board_time_s: float) -> FloatArray:
         if self._source is not None:
-            self._last_forces = _per_axis(self._source(board_time_s), "force source output")
+            out = self._source(board_time_s)
+            # A float64 (5, 3) array (PadForceSource, a constant) only needs copying.
+            exact = isinstance(out, np.ndarray) and out.dtype == np.float64 and out.shape == _SHAPE
+            self._last_forces = np.array(out) if exact else _per_axis(out, "force source output")
         return self._last_forces
 
     def _frame(self, uptime_s: float, forces_n: npt.ArrayLike | None) -> bytes | None:
@@ -242,9 +248,11 @@ class VirtualFTS3Board:
         else:
             forces = self._last_forces = _per_axis(forces_n, "forces_n")
         reading = forces + self._bias - self._tare
-        if self._noise.any():
-            reading = reading + self._rng.normal(0.0, 1.0, (N_SENSORS, 3)) * self._noise
-        reading = np.where(self._present, np.clip(reading, -self._range_n, self._range_n), np.nan)
+        if self._noisy:
+            reading += self._rng.normal(0.0, 1.0, (N_SENSORS, 3)) * self._noise
+        np.minimum(np.maximum(reading, -self._range_n, out=reading), self._range_n, out=reading)
+        if not self._all_present:
+            reading[self._absent] = np.nan
         for sensor, left in list(self._empty.items()):
             reading[sensor] = np.nan
             if left is not None:
