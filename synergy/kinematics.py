@@ -30,6 +30,8 @@ Frame = Literal["palm", "base"]
 FloatArray = NDArray[np.float64]
 
 _WRIST = ("wrist_rotation", "wrist_adduction", "wrist_flexion")
+_EYE = np.eye(3)
+_EYE.flags.writeable = False
 
 
 def _rpy_matrix(rpy: tuple[float, float, float]) -> FloatArray:
@@ -42,29 +44,39 @@ def _rpy_matrix(rpy: tuple[float, float, float]) -> FloatArray:
     return np.asarray(rz @ ry @ rx, dtype=np.float64)
 
 
-def joint_angles(q: FloatArray) -> dict[str, FloatArray]:
-    """Every joint's angle from the eight actuator positions, through the coupling."""
+@cache
+def _joint_sources() -> dict[str, tuple[int, float]]:
+    """Each joint's actuator (index into ``ACTUATORS``) and coupling ratio."""
     index = {name: i for i, name in enumerate(ACTUATORS)}
-    angles = {name: q[..., index[name]] for name in (*_WRIST, "thumb_adduction")}
+    sources = {name: (index[name], 1.0) for name in (*_WRIST, "thumb_adduction")}
     for finger in FINGERS:
-        drive = q[..., index[FLEXION_ACTUATOR[finger]]]
         coupling = THUMB_COUPLING if finger == "thumb" else FINGER_COUPLING
         for phalanx, ratio in zip(("proximal", "medial", "distal"), coupling, strict=True):
-            angles[f"{finger}_{phalanx}"] = drive * ratio
-    return angles
+            sources[f"{finger}_{phalanx}"] = (index[FLEXION_ACTUATOR[finger]], ratio)
+    return sources
+
+
+def joint_angles(q: FloatArray) -> dict[str, FloatArray]:
+    """Every joint's angle from the eight actuator positions, through the coupling."""
+    return {name: q[..., i] * ratio for name, (i, ratio) in _joint_sources().items()}
 
 
 @dataclass(frozen=True)
 class _Chains:
     """Serial chains stacked for vectorised FK: F chains of L joints each (shorter chains
-    start with identity joints). Per joint: origin, fixed rotation, and the axis's cross-
-    product matrix K and K @ K (zero for a fixed joint), for Rodrigues' formula."""
+    start with identity joints). Per joint: where its angle comes from (an index into the
+    actuator positions with a zero appended, and the coupling ratio), origin, fixed
+    rotation, and the axis's cross-product matrix K and K @ K (zero for a fixed joint),
+    for Rodrigues' formula."""
 
     names: tuple[tuple[str | None, ...], ...]  # (F, L); None = no angle
+    source: NDArray[np.intp]  # (F, L); len(ACTUATORS) = the appended zero
+    ratio: FloatArray  # (F, L)
     xyz: FloatArray  # (F, L, 3)
     fixed: FloatArray  # (F, L, 3, 3)
     k1: FloatArray  # (F, L, 3, 3)
     k2: FloatArray  # (F, L, 3, 3)
+    identity: FloatArray  # (F, 3, 3): where each chain starts
 
 
 def _stack(chains: list[list[JointSpec]]) -> _Chains:
@@ -78,8 +90,12 @@ def _stack(chains: list[list[JointSpec]]) -> _Chains:
         axes = [(0.0, 0.0, 0.0)] * pad + [j.axis or (0.0, 0.0, 0.0) for j in chain]
         k1.append([[[0, -z, y], [z, 0, -x], [-y, x, 0]] for x, y, z in axes])
     k = np.asarray(k1, dtype=np.float64)
-    return _Chains(tuple(names), np.asarray(xyz, dtype=np.float64),
-                   np.asarray(fixed, dtype=np.float64), k, k @ k)
+    sources = _joint_sources()
+    zero = (len(ACTUATORS), 1.0)
+    source = np.array([[sources[n] if n else zero for n in row] for row in names])
+    return _Chains(tuple(names), source[..., 0].astype(np.intp), source[..., 1],
+                   np.asarray(xyz, dtype=np.float64), np.asarray(fixed, dtype=np.float64),
+                   k, k @ k, np.broadcast_to(_EYE, (len(chains), 3, 3)))
 
 
 @cache
@@ -98,17 +114,15 @@ def _chains(side: Side) -> tuple[_Chains, _Chains]:
 
 
 def _compose(
-    chains: _Chains, angles: dict[str, FloatArray], shape: tuple[int, ...]
+    chains: _Chains, q0: FloatArray, shape: tuple[int, ...]
 ) -> tuple[FloatArray, FloatArray]:
-    """Positions (..., F, 3) and rotations (..., F, 3, 3) at the ends of the chains."""
-    zero = np.zeros(shape)
-    theta = np.stack([np.stack([zero if n is None else angles[n] for n in row], axis=-1)
-                      for row in chains.names], axis=-2)  # (..., F, L)
+    """Positions (..., F, 3) and rotations (..., F, 3, 3) at the ends of the chains, from
+    the actuator positions with a zero appended (..., 9)."""
+    theta = q0[..., chains.source] * chains.ratio  # (..., F, L)
     s, c = np.sin(theta)[..., None, None], np.cos(theta)[..., None, None]
-    joint = chains.fixed @ (np.eye(3) + s * chains.k1 + (1 - c) * chains.k2)  # (..., F, L, 3, 3)
-    f = len(chains.names)
-    rot = np.broadcast_to(np.eye(3), (*shape, f, 3, 3))
-    pos = np.zeros((*shape, f, 3))
+    joint = chains.fixed @ (_EYE + s * chains.k1 + (1 - c) * chains.k2)  # (..., F, L, 3, 3)
+    rot = chains.identity  # (F, 3, 3); broadcasts over the postures at the first product
+    pos = np.zeros((*shape, len(chains.names), 3))
     for level in range(chains.xyz.shape[1]):
         pos = pos + (rot @ chains.xyz[:, level, :, None])[..., 0]
         rot = rot @ joint[..., level, :, :]
@@ -141,10 +155,10 @@ def fingertip_frames(
     arr = _as_postures(q)
     shape = arr.shape[:-1]
     fingers, wrist = _chains(side)
-    angles = joint_angles(arr)
-    pos, rot = _compose(fingers, angles, shape)
+    q0 = np.concatenate([arr, np.zeros((*shape, 1))], axis=-1)
+    pos, rot = _compose(fingers, q0, shape)
     if frame == "base":
-        w_pos, w_rot = _compose(wrist, angles, shape)  # (..., 1, 3), (..., 1, 3, 3)
+        w_pos, w_rot = _compose(wrist, q0, shape)  # (..., 1, 3), (..., 1, 3, 3)
         pos = w_pos + (w_rot @ pos[..., None])[..., 0]
         rot = w_rot @ rot
     return pos, rot
