@@ -61,13 +61,14 @@ def _dec(x: float | str | None) -> float:
     return math.nan if x is None else float(x)
 
 
-def _enc_nested(x: Any) -> Any:
-    return [_enc_nested(v) for v in x] if isinstance(x, list) else _enc(x)
-
-
 def _enc_array(a: FloatArray) -> Any:
-    data = a.tolist()
-    return data if np.isfinite(a).all() else _enc_nested(data)
+    if np.isfinite(a).all():
+        return a.tolist()
+    data = a.astype(object)  # Python floats, with the non-finite ones replaced below
+    data[np.isnan(a)] = None
+    data[a == math.inf] = "inf"
+    data[a == -math.inf] = "-inf"
+    return data.tolist()
 
 
 def _dec_array(data: Any) -> FloatArray:
@@ -89,12 +90,22 @@ def _state_from(d: dict[str, Any]) -> ControllerState:
                            int(d["support_count"]), int(d["carried_count"]))
 
 
-def _obs_json(o: Observation) -> dict[str, Any]:
-    return {"normal_n": _enc_array(o.normal_n), "tangential_n": _enc_array(o.tangential_n),
-            "pad_rotations": _enc_array(o.pad_rotations),
-            "hand_orientation": _enc_array(o.hand_orientation), "dt_s": _enc(o.dt_s),
-            "request": o.request.value,
-            "grasp_type": None if o.grasp_type is None else o.grasp_type.value}
+class _ArrayText:
+    """One field's JSON text, rendered again only when the array's bits change: float repr
+    is most of a log's cost, and pad frames and arm orientation change rarely."""
+
+    def __init__(self) -> None:
+        self._key: tuple[str, tuple[int, ...], bytes] | None = None
+        self._text = ""
+
+    def __call__(self, a: FloatArray) -> str:
+        key = (a.dtype.str, a.shape, a.tobytes())
+        if key != self._key:
+            self._key, self._text = key, _ENCODER.encode(_enc_array(a))
+        return self._text
+
+
+_OBS_ARRAYS = ("normal_n", "tangential_n", "pad_rotations", "hand_orientation")
 
 
 def _obs_from(d: dict[str, Any]) -> Observation:
@@ -128,8 +139,7 @@ def _cmd_from(d: dict[str, Any]) -> Command:
                    **floats)
 
 
-def _dumps(d: Mapping[str, Any]) -> bytes:
-    return json.dumps(d, allow_nan=False, separators=(",", ":")).encode()
+_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
 
 
 class RunLogWriter:
@@ -146,19 +156,30 @@ class RunLogWriter:
         self._channels = {topic: self._writer.register_channel(topic, "json", schema)
                           for topic in (START, OBSERVATION, COMMAND, CYCLE)}
         self._sequence = 0
+        self._arrays = {name: _ArrayText() for name in _OBS_ARRAYS}
         self._add(START, start_time_s, {"params": params.model_dump(mode="json"),
                                         "state": _state_json(initial_state)})
 
-    def _add(self, topic: str, time_s: float, payload: Mapping[str, Any]) -> None:
+    def _add(self, topic: str, time_s: float, payload: Mapping[str, Any] | str) -> None:
+        text = payload if isinstance(payload, str) else _ENCODER.encode(payload)
         stamp = max(0, round(time_s * 1e9))
-        self._writer.add_message(self._channels[topic], stamp, _dumps(payload), stamp,
+        self._writer.add_message(self._channels[topic], stamp, text.encode(), stamp,
                                  self._sequence)
+
+    def _obs_text(self, o: Observation) -> str:
+        """The observation's JSON object, as ``json`` would write it, arrays from cache."""
+        arrays = "".join(f'"{name}":{self._arrays[name](getattr(o, name))},'
+                         for name in _OBS_ARRAYS)
+        rest = _ENCODER.encode({"dt_s": _enc(o.dt_s), "request": o.request.value,
+                                "grasp_type": None if o.grasp_type is None
+                                else o.grasp_type.value})
+        return "{" + arrays + rest[1:]
 
     def write(self, time_s: float, obs: Observation, cmd: Command,
               sent: Mapping[str, float] | None = None, latency_s: float = math.nan) -> None:
         """Log one cycle at host time ``time_s``: the law's input and output, what was sent."""
         self._sequence += 1
-        self._add(OBSERVATION, time_s, _obs_json(obs))
+        self._add(OBSERVATION, time_s, self._obs_text(obs))
         self._add(COMMAND, time_s, _cmd_json(cmd))
         self._add(CYCLE, time_s, {"time_s": time_s, "latency_s": _enc(latency_s),
                                   "sent": {k: _enc(v) for k, v in (sent or {}).items()}})

@@ -90,6 +90,32 @@ def _closing_run(n: int) -> list[Observation]:
     return [first, *rest]
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 44), st.sampled_from([0.0, -0.0, 1.0, 1.0 + 2**-52,
+                                                               math.nan, math.inf])),
+                min_size=1, max_size=20))
+def test_arrays_changed_in_place_or_by_one_bit_are_logged_as_they_were(
+    edits: list[tuple[int, float]],
+) -> None:
+    """The writer re-renders an array only when its bits change: the same array object
+    edited in place, a flipped zero sign, one ulp, a repeat, all read back bit for bit."""
+    pads = np.stack([np.eye(3)] * 5)
+    state = ControllerState.initial(PARAMS)
+    snapshots = []
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "run.mcap"
+        with RunLogWriter(path, PARAMS, state) as log:
+            for i, (index, value) in enumerate(edits):
+                pads.flat[index] = value  # in place: the writer must not trust the object
+                obs = Observation(np.ones(5), np.zeros((5, 3)), pads, np.eye(3), 0.02)
+                log.write(0.02 * i, obs, step(state, obs, PARAMS)[1])
+                snapshots.append(pads.copy())
+        logged = read_run(path).array("pad_rotations")
+    expected = np.array(snapshots)
+    assert np.array_equal(logged, expected, equal_nan=True)
+    assert np.array_equal(np.signbit(logged), np.signbit(expected))
+
+
 def test_replay_with_other_params_gives_other_commands(tmp_path: Path) -> None:
     path = tmp_path / "run.mcap"
     recorded = _record(path, _closing_run(20))
