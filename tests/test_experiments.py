@@ -14,6 +14,7 @@ from controller.experiments import EXPERIMENTS, Outcome, RunConfig, run_experime
 from controller.experiments.cli import main as cli_main
 from controller.experiments.runner import Experiment, Run
 from controller.runlog import read_run
+from rh8d.virtual import objects
 from rh8d.virtual.arm import min_jerk, rotate_about_world, slerp
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -23,9 +24,10 @@ def _run(name: str, tmp_path: Path, experiment: Experiment | None = None) -> Out
     return run_experiment(experiment or EXPERIMENTS[name], RunConfig(out_dir=tmp_path))
 
 
-def _held_and_let_go_at_the_support(outcome: Outcome) -> None:
+def _held_and_let_go_at_the_support(outcome: Outcome, lift_mm: float = 100.0) -> None:
+    """Lifted by most of the arm's ``lift_mm``, carried, let go only at the support."""
     assert outcome.error == ""
-    assert outcome.lifted and outcome.lift_mm > 50.0
+    assert outcome.lifted and outcome.lift_mm > 0.8 * lift_mm
     assert not outcome.dropped
     assert not outcome.early_release, "let go before the support or the push"
     assert outcome.released and 0.0 <= outcome.release_delay_s < 2.0
@@ -56,6 +58,20 @@ def test_pinch_handover_lets_go_only_when_the_person_pushes(tmp_path: Path) -> N
     outcome = _run("pinch_handover", tmp_path)
     _held_and_let_go_at_the_support(outcome)
     assert outcome.grasp_type == "pinch"
+
+
+@pytest.mark.slow
+def test_add_weight_tightens_after_each_step_of_coins_without_crushing_the_cup(
+        tmp_path: Path) -> None:
+    outcome = _run("add_weight", tmp_path)
+    _held_and_let_go_at_the_support(outcome, lift_mm=50.0)
+    steps = int(outcome.details["mass_steps"])
+    assert steps == 3 and outcome.details["tightened_steps"] == steps
+    for i in range(1, steps + 1):
+        assert outcome.details[f"size_after_step{i}_mm"] < outcome.details[
+            f"size_before_step{i}_mm"]
+    assert outcome.peak_normal_n < objects.get("plastic_cup").crush_limit_n  # per fingertip
+    assert outcome.mass_kg == pytest.approx(0.010)
 
 
 def _shaken(run: Run) -> None:

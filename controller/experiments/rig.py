@@ -1,10 +1,11 @@
 # The stack an experiment runs on: Simulation + RH8D + FTS3 over ptys + decoder + controller.
 """``VirtualRig`` builds the full stack on the virtual hand, byte for byte over two ptys:
 
-``Simulation`` (MuJoCo world, emulated servo bus, FTS3 board; lockstep pacing so that each
-sensor frame waits for the controller's goal write) -> ``RH8D`` and ``FTS3`` drivers on the
-ports -> the posture decoder -> a grasp controller (the synergy ``GraspLoop`` or a
-baseline). The arm and the person are frame callbacks of the simulation.
+``Simulation`` (MuJoCo world, emulated servo bus, FTS3 board) -> ``RH8D`` and ``FTS3``
+drivers on the ports -> the posture decoder -> a grasp controller (the synergy
+``GraspLoop`` or a baseline, in its own thread). The frames run in the script's thread and
+lockstep makes each wait for the controller's goal write, so the script's steps fall
+between the same frames at any speed. The arm and the person are frame callbacks.
 
 ``HardwareRig`` is the same controller on a real hand: the operator is the arm and the
 person, and the hand's orientation is fixed unless given.
@@ -13,6 +14,7 @@ person, and the hand's orientation is fixed unless given.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -148,7 +150,6 @@ class VirtualRig:
     def start(self, factory: ControllerFactory, params: ControllerParams,
               log: Path | None) -> GraspController:
         """Open the drivers on the ptys, start physics and the controller."""
-        self.sim.start()
         self.hand = RH8D.open(self.sim.control_port)
         self.hand.set_current_limits({name: CURRENT_LIMIT_MA for name in ACTUATORS})
         self.sensors = FTS3(self.sim.sensor_port, stale_after_s=STALE_AFTER_S)
@@ -164,18 +165,41 @@ class VirtualRig:
             self.controller.check()
 
     def wait_sim(self, seconds: float) -> None:
-        """Let ``seconds`` of simulated time pass."""
+        """Run ``seconds`` of simulated time."""
         self.wait_for(lambda: False, seconds)
 
     def wait_for(self, done: Callable[[], bool], max_s: float) -> bool:
-        """Poll ``done()`` until true or ``max_s`` of simulated time pass."""
-        end = self.sim.time + max_s
-        while self.sim.time < end:
-            if done():
-                return True
+        """Run frames until ``done()`` (checked after each) or ``max_s`` simulated seconds.
+
+        The frames run in this thread, so the script's steps fall between the same frames
+        at any speed; the controller answers each frame from its own thread (lockstep).
+        """
+        if done():
+            return True
+
+        def finished() -> bool:
             self.check()
-            time.sleep(0.002)
-        return done()
+            return done()
+        return self.sim.run_until(finished, max_s)
+
+    def stop_controller(self) -> None:
+        """Stop the controller, frames still running (its thread waits for the next one)."""
+        controller, self.controller = self.controller, None
+        if controller is None:
+            return
+        error: list[BaseException] = []
+
+        def close() -> None:
+            try:
+                controller.close()
+            except BaseException as err:  # re-raised below, in the caller's thread
+                error.append(err)
+        closer = threading.Thread(target=close, name="controller-close")
+        closer.start()
+        while closer.is_alive():
+            self.sim.step_frame()
+        if error:
+            raise error[0]
 
     def wait_arm(self) -> None:
         """Until the queued arm motions are done (the controller and physics checked)."""
@@ -187,8 +211,7 @@ class VirtualRig:
 
     def close(self) -> None:
         try:
-            if self.controller is not None:
-                self.controller.close()
+            self.stop_controller()
         finally:
             try:
                 if self.sensors is not None:

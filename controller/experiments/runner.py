@@ -244,9 +244,8 @@ def run_experiment(experiment: Experiment, config: RunConfig = RunConfig()) -> O
         except STOPPED as err:  # the outcome says what stopped the run
             error = f"{type(err).__name__}: {err}"
         sim_s = rig.sim.time
-        rig.controller = None
         try:
-            controller.close()
+            rig.stop_controller()
         except STOPPED as err:
             error = error or f"{type(err).__name__}: {err}"
     plot = ""

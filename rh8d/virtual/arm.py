@@ -31,7 +31,7 @@ from rh8d.virtual.world import FloatArray, Pose, Vec
 def min_jerk(s: float) -> float:
     """The min-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] (clamped outside)."""
     s = min(max(s, 0.0), 1.0)
-    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+    return min(s * s * s * (10.0 + s * (-15.0 + 6.0 * s)), 1.0)  # no rounding past the end
 
 
 def slerp(q0: FloatArray, q1: FloatArray, s: float) -> FloatArray:
