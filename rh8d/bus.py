@@ -186,6 +186,8 @@ class Bus:
         self._wire_speed = False  # whether chained replies were last seen to come at wire speed
         self._got = 0  # bytes read in this transaction
         self._compiled: dict[int, BlockCodec] = {}
+        self._sync_reads: dict[tuple[tuple[int, ...], int, int],
+                               tuple[bytes, tuple[tuple[int, int], ...]]] = {}
 
     # Statistics and life cycle.
 
@@ -263,13 +265,17 @@ class Bus:
         every cycle).
         """
         block, extract, _, _ = self._codec(registers)
+        key = (tuple(ids), block.address, block.length)
+        planned = self._sync_reads.get(key)
+        if planned is None:  # the same read every cycle: encoded once
+            if len(self._sync_reads) >= _COMPILED_LIMIT:
+                self._sync_reads.clear()
+            planned = self._sync_reads[key] = (
+                encode_sync_read(ids, block.address, block.length),
+                tuple((id, block.length) for id in ids),
+            )
         values: dict[int, dict[str, int]] = {}
-        self._transact(
-            encode_sync_read(ids, block.address, block.length),
-            [(id, block.length) for id in ids],
-            alerts=alerts,
-            into=(values, extract),
-        )
+        self._transact(*planned, alerts=alerts, into=(values, extract))
         return values
 
     def sync_write(
@@ -409,7 +415,7 @@ class Bus:
         packets: list[StatusPacket] = []
         missing: list[int] = []
         for i, (id, length) in enumerate(replies):
-            later = [later_id for later_id, _ in replies[i + 1:]]
+            later = replies[i + 1:]
             try:
                 if i == 1 and chained and not self._wire_speed:
                     self._wire_speed = self._at_wire_speed(on_wire)
@@ -418,7 +424,7 @@ class Bus:
                         self._await_wire(replies[1:-1], first, replies[-1][1], deadline)
                 packet = self._receive(id, length, later, deadline)
             except BusTimeoutError as exc:
-                self._missing([*missing, id, *later], str(exc))
+                self._missing([*missing, id, *(later_id for later_id, _ in later)], str(exc))
             if packet is None:
                 missing.append(id)
             else:
@@ -464,11 +470,11 @@ class Bus:
         )
 
     def _receive(
-        self, id: int, length: int, later: list[int], deadline: float
+        self, id: int, length: int, later: Sequence[tuple[int, int]], deadline: float
     ) -> StatusPacket | None:
         """The status packet of ``id`` with ``length`` parameter bytes, or an error.
 
-        None when the reply of a ``later`` id comes instead: ``id`` is missing (silent).
+        None when the reply of a ``later`` one comes instead: ``id`` is missing (silent).
         """
         buf, stats = self._rx, self._stats
         if len(buf) < _PREFIX:
@@ -481,7 +487,7 @@ class Bus:
             self._fill(_PREFIX, _PREFIX, deadline, id)
             start = buf.find(HEADER)
         announced = buf[5] | buf[6] << 8
-        if buf[4] in later:
+        if buf[4] != id and any(buf[4] == later_id for later_id, _ in later):
             return None
         if buf[4] != id or not 4 <= announced <= 4 + _max_stuffed(length):
             self._framing_error(id, f"expected a reply from id {id} with {length} bytes of data, "
