@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,9 @@ from controller.experiments.cli import main as cli_main
 from controller.experiments.runner import Experiment, Run
 from controller.runlog import read_run
 from rh8d.virtual import objects
-from rh8d.virtual.arm import min_jerk, rotate_about_world, slerp
+from rh8d.virtual.arm import Arm, ArmError, min_jerk, rotate_about_world, slerp
+from rh8d.virtual.person import Person
+from rh8d.virtual.simulation import Simulation
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -148,3 +151,39 @@ def test_min_jerk_profile_and_slerp_end_points() -> None:
     np.testing.assert_allclose(slerp(q0, q1, 1.0), q1, atol=1e-12)
     half = slerp(q0, q1, 0.5)
     np.testing.assert_allclose(half, [math.cos(0.25), 0, 0, math.sin(0.25)], atol=1e-12)
+
+
+def test_bad_arm_and_person_requests_are_typed_errors_and_queue_nothing() -> None:
+    with Simulation("cotton_ball", speed=math.inf) as sim:
+        arm, person = Arm(sim), Person(sim)
+        start = sim.world.flange_target()
+        bad_requests: tuple[Callable[[], None], ...] = (
+                    lambda: arm.move((0, 0, 0.3), (1, 0, 0, 0), 0.0),
+                    lambda: arm.move((0, 0, math.nan), (1, 0, 0, 0), 1.0),
+                    lambda: arm.turn_about((0, 0, 0), (0, 0, 0), 1.0, 1.0),
+                    lambda: arm.lower_until(lambda: True, speed_m_s=-0.01))
+        for bad in bad_requests:
+            with pytest.raises(ArmError):
+                bad()
+        with pytest.raises(ValueError, match="kg_per_step"):
+            person.add_mass(0.0, 3, 1.0)
+        with pytest.raises(ValueError, match="positive"):
+            person.take_from_below(lift_m=0.0)
+        assert arm.idle() and person.coins_left == 0
+        sim.run(0.1)
+        np.testing.assert_array_equal(sim.world.flange_target().pos, start.pos)
+
+
+def test_arm_moves_the_flange_along_a_min_jerk_path_in_simulated_time() -> None:
+    with Simulation("cotton_ball", speed=math.inf) as sim:
+        arm = Arm(sim)
+        start = sim.world.flange_target()
+        up = np.array([0.0, 0.0, 0.1])
+        arm.shift(up, 1.0)
+        sim.run_until(arm.idle, 3.0)
+        np.testing.assert_allclose(sim.world.flange_target().pos, start.pos + up)
+        arm.turn_about(start.pos + up, (0, 0, 1), math.pi / 2, 0.5)
+        sim.run(0.26)  # 13 frames: the turn's first is at 0 s, its last at 0.24 s
+        turned = sim.world.flange_target().quat
+        assert 2 * math.acos(min(1.0, abs(float(np.dot(turned, start.quat))))) == \
+            pytest.approx(min_jerk(0.24 / 0.5) * math.pi / 2, abs=1e-6)

@@ -36,12 +36,11 @@ APPROACH_M = 0.08
 
 @dataclass(frozen=True)
 class GraspPlacement:
-    """Flange pose for the grasp, the grasp size to start from, and the grasp centre (m)."""
+    """Flange pose for the grasp and the grasp size to start from (m)."""
 
     flange_pos: FloatArray
     flange_quat: FloatArray
     pregrasp_size_m: float
-    centre: FloatArray
 
     @property
     def approach_pos(self) -> FloatArray:
@@ -85,5 +84,4 @@ def place(world: World, decoder: PostureDecoder, grasp_type: str,
     flange = world.flange_position_for(contact, centre, TOP_GRASP, fingers=fingers)
     low, high = decoder.size_range
     pregrasp = float(min(max(2 * half_x + PREGRASP_MARGIN_M, low), high))
-    return GraspPlacement(flange, quat_from_matrix(TOP_GRASP), pregrasp,
-                          np.array([xy[0], xy[1], z]))
+    return GraspPlacement(flange, quat_from_matrix(TOP_GRASP), pregrasp)

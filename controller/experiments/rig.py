@@ -7,8 +7,8 @@ drivers on the ports -> the posture decoder -> a grasp controller (the synergy
 lockstep makes each wait for the controller's goal write, so the script's steps fall
 between the same frames at any speed. The arm and the person are frame callbacks.
 
-``HardwareRig`` is the same controller on a real hand: the operator is the arm and the
-person, and the hand's orientation is fixed unless given.
+On a real hand, :mod:`controller.experiments.hardware` runs the same controller; the
+operator is the arm and the person.
 """
 
 from __future__ import annotations
@@ -21,10 +21,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import Protocol
 
-import numpy as np
-
 from controller.law import Command, GraspType, Mode
-from controller.loop import FixedArmPose, GraspLoop
+from controller.loop import GraspLoop
 from controller.params import ControllerParams
 from fts3 import FTS3
 from rh8d.description import ACTUATORS
@@ -227,8 +225,3 @@ class VirtualRig:
     def __exit__(self, kind: type[BaseException] | None, err: BaseException | None,
                  tb: TracebackType | None) -> None:
         self.close()
-
-
-def hardware_arm(orientation: np.ndarray | None) -> FixedArmPose:
-    """The real hand's pose: fixed (identity: forearm up) unless the caller gives one."""
-    return FixedArmPose(orientation)

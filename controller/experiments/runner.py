@@ -155,6 +155,7 @@ class Run:
         if ctl.detects_support():
             self.rig.arm.lower_until(lambda: ctl.mode is not Mode.GRASP, LOWER_SPEED_M_S, 0.25)
             self.rig.wait_arm()
+            self.details["support_felt"] = float(self.rig.arm.stopped_by_predicate)
         else:
             self.rig.arm.lower_until(rec.touching_support, LOWER_SPEED_M_S, 0.25)
             self.rig.wait_arm()

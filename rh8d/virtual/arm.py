@@ -7,8 +7,8 @@ says it should be at that simulated time. Motions run one after another: ``move`
 interpolation of position and slerp of orientation, so speeds and accelerations start and
 end at zero, like a real arm's planned trajectory), ``hold``, and ``lower_until`` (down at a
 constant speed until a predicate holds, e.g. the controller reports RELEASE because the
-object touched a support). The script thread queues motions and waits for them with
-:meth:`Arm.wait`; everything happens in simulated time, so it looks the same at any speed.
+object touched a support). The script queues motions and runs frames until
+:meth:`Arm.idle`; everything happens in simulated time, so it looks the same at any speed.
 
 The arm is also the controller's arm-pose source: :meth:`Arm.hand_orientation` reads the
 world-from-hand-base rotation of the simulated hand (structurally a ``controller.ArmPose``).
@@ -156,15 +156,6 @@ class Arm:
         if not (speed_m_s > 0 and max_depth_m > 0):
             raise ArmError("speed_m_s and max_depth_m must be positive")
         self._push(_Lower(speed_m_s, max_depth_m, done))
-
-    def wait(self, timeout_s: float = 120.0) -> None:
-        """Block until every queued motion has finished (raises if the simulation stopped)."""
-        give_up = timeout_s
-        while not self._idle.wait(0.05):
-            self._sim.check()
-            give_up -= 0.05
-            if give_up <= 0:
-                raise ArmError(f"arm motions not done after {timeout_s} s of wall time")
 
     def idle(self) -> bool:
         """No motion queued or running."""
