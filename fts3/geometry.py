@@ -121,10 +121,10 @@ def decompose(
     frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FingertipForces:
     """Normal force (compression positive) and tangential vector (pad frame, x = 0) per pad."""
-    pad = pad_from_sensor(frame_or_forces, settings)
-    tangential = pad.copy()
-    tangential[:, 0] = np.where(np.isnan(pad[:, 1:]).all(axis=1), np.nan, 0.0)
-    return FingertipForces(normal_n=0.0 - pad[:, 0], tangential_n=tangential)
+    pad = pad_from_sensor(frame_or_forces, settings)  # a new array: reused as the tangent
+    normal = 0.0 - pad[:, 0]
+    pad[:, 0] = np.where(np.isnan(pad[:, 1]) & np.isnan(pad[:, 2]), np.nan, 0.0)
+    return FingertipForces(normal_n=normal, tangential_n=pad)
 
 
 def tare_offsets(frames: Sequence[ForceFrame]) -> FloatArray:
