@@ -192,7 +192,8 @@ class GraspLoop:
         self._lock = threading.Lock()
         self._pending: tuple[Request, GraspType | None] = (Request.NONE, None)
         self._last: Command | None = None
-        self._pads = fingertip_frames(np.zeros(len(ACTUATORS)), side, "base")[1]
+        self._pads_q = np.zeros(len(ACTUATORS))
+        self._pads = fingertip_frames(self._pads_q, side, "base")[1]
         self._prev_frame: fts3.ForceFrame | None = None
         self._held_run = 0
         self._cycles = 0
@@ -363,15 +364,16 @@ class GraspLoop:
         return frame.host_time_s - prev.host_time_s
 
     def _read_hand(self) -> None:
-        """Pad frames from the present positions (kept until the next read: forward
-        kinematics costs about a millisecond), and the hardware-error check."""
+        """Pad frames from the present positions (kept until the next read, and computed
+        again only if a position changed), and the hardware-error check."""
         state = self._hand.read_state()
         faulty = {joint: bits for joint, bits in state.hardware_errors.items() if bits}
         if faulty:
             raise LoopStopped(f"grasp loop stopped, hand holds its last posture: hardware "
                               f"error registers {faulty}")
         q = np.array([state.positions_rad[name] for name in ACTUATORS])
-        self._pads = fingertip_frames(q, self._side, "base")[1]
+        if q.tobytes() != self._pads_q.tobytes():  # a hand at rest reads the same ticks
+            self._pads_q, self._pads = q, fingertip_frames(q, self._side, "base")[1]
 
     def _account(self, frame: fts3.ForceFrame, cmd: Command, written: float,
                  cpu_s: float) -> None:

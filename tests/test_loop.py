@@ -153,6 +153,25 @@ def test_grasp_closes_until_the_band_is_reached(rig: Rig, decoder: PostureDecode
 
 
 @pytest.mark.slow
+def test_pad_frames_follow_the_hand_and_stay_put_at_rest(
+    rig: Rig, decoder: PostureDecoder, tmp_path: Path
+) -> None:
+    """Pad frames come from the positions read every ``state_every`` cycles: they change
+    while the hand closes and are those of the resting hand once it has settled."""
+    _, hand, sensors, _ = rig
+    log = tmp_path / "run.mcap"
+    with GraspLoop(hand, sensors, decoder, FixedArmPose(), params=PARAMS, log=log,
+                   state_every=1) as loop:
+        loop.grasp("tripod")
+        _settle(loop)
+        loop.run(max_cycles=15)  # the servos reach their last goals
+    pads = read_run(log).array("pad_rotations")
+    q = np.array([hand.read_state().positions_rad[name] for name in ACTUATORS])
+    assert not np.array_equal(pads[0], pads[-1])
+    np.testing.assert_array_equal(pads[-1], fingertip_frames(q, "right", "base")[1])
+
+
+@pytest.mark.slow
 def test_a_rising_load_tightens_the_grasp(rig: Rig, decoder: PostureDecoder) -> None:
     _, hand, sensors, scripted = rig
     with GraspLoop(hand, sensors, decoder, FixedArmPose(), params=PARAMS) as loop:
