@@ -2,7 +2,7 @@
 """Run: ``.venv/bin/python bench/bench_controller.py [--steps N] [--cycles N]``.
 
 ``step``: the pure law on a typical tripod frame (median, p99, spread over many calls).
-Cycle parts: decompose, forward kinematics, posture decode, each timed alone.
+Cycle parts: decompose, forward kinematics, posture decode, run log write, each alone.
 Whole cycle: a :class:`controller.GraspLoop` on the virtual hand through real ptys
 (FTS3 board at 50 Hz, servo bus without pacing), frame in to SYNC_WRITE out, as this
 thread's CPU time per cycle and as wall-clock latency from frame arrival. Targets:
@@ -16,6 +16,7 @@ import statistics
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,7 @@ from controller import (
     Observation,
     step,
 )
+from controller.runlog import RunLogWriter
 from rh8d.hand import RH8D
 from rh8d.virtual import VirtualHand
 from synergy.decoder import PostureDecoder
@@ -94,31 +96,46 @@ def bench_parts(n: int) -> None:
                                                    n // 4))
     decoder = PostureDecoder.load()
     _report("PostureDecoder.decode", _time_each(lambda: decoder.decode("tripod", 0.07), n // 4))
+    cmd = step(state, obs, params)[1]
+    sent = decoder.decode("tripod", 0.07).targets
+    with tempfile.TemporaryDirectory() as tmp, \
+            RunLogWriter(Path(tmp) / "run.mcap", params, state) as log:
+        # Fresh forces every cycle, pad frames and arm pose unchanged (as between hand reads).
+        _report("run log write (CPU)", _cpu_per_call(
+            lambda: log.write(1.0, replace(obs, normal_n=obs.normal_n + 1e-3), cmd, sent),
+            n // 4, batch=250))
 
 
-def bench_cycle(cycles: int) -> None:
+def bench_cycle(cycles: int, runs: int) -> None:
+    cpu: dict[bool, list[float]] = {False: [], True: []}
     with VirtualHand(paced=False) as hand, tempfile.TemporaryDirectory() as tmp:
         assert hand.sensor_port is not None and hand.board is not None
         hand.board.set_force_source(np.array([[-1.0, 0.1, 0.0]] * 3 + [[np.nan] * 3] * 2))
         with RH8D.open(hand.control_port) as rh8d, fts3.FTS3(hand.sensor_port) as sensors:
-            for log in (None, Path(tmp) / "run.mcap"):
-                loop = GraspLoop(rh8d, sensors, PostureDecoder.load(), FixedArmPose(), log=log)
-                loop.grasp("tripod")
-                with loop:
-                    stats = loop.run(max_cycles=cycles)
-                print(f"whole cycle ({'with' if log else 'no'} MCAP log): {stats.summary()}")
-                print(f"  -> CPU median {stats.cpu_median_s * 1e6:.0f} us; latency median "
-                      f"{stats.latency_median_s * 1e6:.0f} us, p99 "
-                      f"{stats.latency_p99_s * 1e6:.0f} us")
+            for run in range(runs):  # alternating, so a busy spell hits both cases alike
+                for log in (None, Path(tmp) / f"run{run}.mcap"):
+                    loop = GraspLoop(rh8d, sensors, PostureDecoder.load(), FixedArmPose(),
+                                     log=log)
+                    loop.grasp("tripod")
+                    with loop:
+                        stats = loop.run(max_cycles=cycles)
+                    cpu[log is not None].append(stats.cpu_median_s)
+                    print(f"whole cycle ({'with' if log else 'no'} MCAP log): "
+                          f"{stats.summary()}")
+    for logged, medians in cpu.items():
+        us = sorted(m * 1e6 for m in medians)
+        print(f"whole cycle CPU, {'with' if logged else 'no'} MCAP log: median of {runs} runs' "
+              f"medians {statistics.median(us):.0f} us, min..max {us[0]:.0f}..{us[-1]:.0f} us")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20_000, help="law steps to time")
     parser.add_argument("--cycles", type=int, default=250, help="loop cycles (50 Hz frames)")
+    parser.add_argument("--runs", type=int, default=3, help="whole-cycle runs per case")
     args = parser.parse_args()
     bench_parts(args.steps)
-    bench_cycle(args.cycles)
+    bench_cycle(args.cycles, args.runs)
 
 
 if __name__ == "__main__":

@@ -8,6 +8,8 @@
 2. Latency: the board in manual-clock mode sends one line at a time, a 50 Hz pause apart;
    the clock starts just before ``emit`` (so it includes formatting the line) and stops
    when ``FTS3.wait_frame`` hands the frame to the caller. Target: median under 1 ms.
+3. CPU per frame of the board's ``emit`` and of the driver's reader thread (``--runs``
+   runs of ``--samples`` frames): what every frame of the full virtual stack costs.
 """
 
 from __future__ import annotations
@@ -74,6 +76,25 @@ def latencies(samples: int) -> tuple[list[float], list[float]]:
     return received, delivered
 
 
+def cpu_per_frame(frames: int) -> tuple[float, float]:
+    """CPU seconds per frame of the board's ``emit`` (this thread) and of the driver's
+    reader thread, for a physics-like source (a fresh float64 (5, 3) array per frame)."""
+    load = np.full((5, 3), -1.234)
+    with (
+        VirtualFTS3Board(paced=False, force_source=lambda _t: load.copy(), noise_n=0.003)
+        as board,
+        FTS3(board.path, stale_after_s=5.0) as sensors,
+    ):
+        reader = time.pthread_getcpuclockid(sensors._reader.ident or 0)
+        emit_s, reader0 = 0.0, time.clock_gettime(reader)
+        for _ in range(frames):
+            start = time.thread_time()
+            board.emit()
+            emit_s += time.thread_time() - start
+            sensors.wait_frame(1.0)
+        return emit_s / frames, (time.clock_gettime(reader) - reader0) / frames
+
+
 def spread(values: list[float], scale: float, unit: str) -> str:
     q = statistics.quantiles(values, n=20, method="inclusive")  # 7 runs: never past min..max
     return (
@@ -98,6 +119,9 @@ def main() -> None:
         rates = [throughput(stream, chunks) for _ in range(args.runs)]
         worst = f"worst run x{min(rates) / 50:,.0f} of 50 Hz"
         print(f"parser, {name}: {spread(rates, 1.0, 'frames/s')}  ({worst})")
+    costs = [cpu_per_frame(args.samples) for _ in range(args.runs)]
+    print(f"board emit CPU per frame: {spread([c[0] for c in costs], 1e6, 'us')}")
+    print(f"driver reader CPU per frame: {spread([c[1] for c in costs], 1e6, 'us')}")
     received, delivered = latencies(args.samples)
     print(f"latency emit -> host stamp: {spread(received, 1e6, 'us')}")
     print(f"latency emit -> wait_frame returns: {spread(delivered, 1e6, 'us')}")
