@@ -12,6 +12,7 @@ step < 20 us median; cycle < 2 ms CPU median (room for a 500 Hz stream).
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import tempfile
 import time
@@ -101,9 +102,9 @@ def bench_parts(n: int) -> None:
     with tempfile.TemporaryDirectory() as tmp, \
             RunLogWriter(Path(tmp) / "run.mcap", params, state) as log:
         # Fresh forces every cycle, pad frames and arm pose unchanged (as between hand reads).
+        fresh = (replace(obs, normal_n=obs.normal_n + k * 1e-3) for k in itertools.count())
         _report("run log write (CPU)", _cpu_per_call(
-            lambda: log.write(1.0, replace(obs, normal_n=obs.normal_n + 1e-3), cmd, sent),
-            n // 4, batch=250))
+            lambda: log.write(1.0, next(fresh), cmd, sent), n // 4, batch=250))
 
 
 def bench_cycle(cycles: int, runs: int) -> None:
