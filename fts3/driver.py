@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import collections
 import logging
+import os
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from types import TracebackType
 from typing import Any
@@ -35,6 +36,7 @@ _log = logging.getLogger(__name__)
 
 #: Seconds a blocking read waits, which bounds how long close() takes.
 _READ_TIMEOUT_S = 0.05
+_REST_BYTES = 4096
 #: Frames over which the receive rate is measured.
 _RATE_WINDOW = 50
 #: A board-time step this many periods long or more counts as a gap.
@@ -319,14 +321,13 @@ class FTS3:
 
     def _read_loop(self) -> None:
         port = self._serial
+        rest = self._rest_reader()
         try:
             while not self._stop.is_set():
-                data = port.read(1)
+                data = port.read(1)  # blocks (cancellably) until the next line starts
                 if not data:
                     continue
-                waiting = port.in_waiting
-                if waiting:
-                    data += port.read(waiting)
+                data += rest()
                 self._handle(self._parser.feed(data, time.monotonic()))
         except Exception as error:  # the port failed under us: report it to every waiter
             if not self._stop.is_set():
@@ -336,6 +337,22 @@ class FTS3:
         finally:
             with self._cond:
                 self._cond.notify_all()
+
+    def _rest_reader(self) -> Callable[[], bytes]:
+        """What reads the bytes already waiting after the first: one non-blocking read of
+        the file descriptor of a POSIX port (pyserial opens it O_NONBLOCK), which spares
+        an ioctl, a select and pyserial's timeout bookkeeping on every line; else
+        ``in_waiting`` and ``read`` (URL ports such as ``loop://`` have no descriptor)."""
+        port = self._serial
+        fd = getattr(port, "fd", None)  # POSIX pyserial only
+        if isinstance(fd, int) and not os.get_blocking(fd):
+            def rest() -> bytes:
+                try:
+                    return os.read(fd, _REST_BYTES)
+                except BlockingIOError:
+                    return b""
+            return rest
+        return lambda: port.read(port.in_waiting) if port.in_waiting else b""
 
     def _handle(self, events: list[Event]) -> None:
         with self._cond:
