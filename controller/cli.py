@@ -74,7 +74,8 @@ def _sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     rows = sweep.run_sweep(selected, out)
     for name, figures in sweep.summarize(rows).items():
-        print(f"{name:16s} success {figures['success_rate']:.0%} of {figures['cases']:.0f}, "
+        print(f"{name:16s} held {figures['held_rate']:.0%}, success "
+              f"{figures['success_rate']:.0%} of {figures['cases']:.0f}, "
               f"median slip {figures['slip_mm']:.1f} mm, "
               f"median peak force {figures['peak_normal_n']:.2f} N")
     print(out / "sweep.csv")

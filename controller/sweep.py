@@ -4,10 +4,10 @@
 Each case is the pick-and-place script (``controller.experiments.pick_and_place``) run on
 one object with one grasp type and one friction, by the synergy controller and by the
 baselines of :mod:`controller.baselines` (open loop too tight, open loop too loose,
-per-finger force control). A case succeeds when the object is lifted, carried without
-dropping it, with less than 5 mm of slip, not crushed, and let go only at the support.
-The chart shows, per controller, the success rate, the median slip and the median peak
-fingertip force.
+per-finger force control). A case is *held* when the object is lifted, carried without
+dropping it, not crushed, and let go only at the support; it *succeeds* when, on top of
+that, it slipped less than 5 mm in the hand during transport. The chart shows, per
+controller, both rates, the median slip and the median peak fingertip force.
 """
 
 from __future__ import annotations
@@ -126,8 +126,21 @@ def write_csv(rows: Sequence[dict[str, object]], path: Path) -> None:
             writer.writerow({k: row.get(k) for k in COLUMNS})
 
 
+def _true(value: object) -> bool:
+    """A boolean cell, from an outcome (bool) or read back from the CSV ("True")."""
+    return value is True or value == "True"
+
+
+def _held(row: dict[str, object]) -> bool:
+    """Lifted, carried, let go at the support, not crushed, however much it slipped."""
+    return (_true(row["lifted"]) and not _true(row["dropped"]) and _true(row["released"])
+            and not _true(row["early_release"]) and not _true(row["crushed"])
+            and not row.get("error"))
+
+
 def summarize(rows: Sequence[dict[str, object]]) -> dict[str, dict[str, float]]:
-    """Per controller: success rate, median slip (mm), median peak normal force (N)."""
+    """Per controller: held rate (all but the slip limit), success rate, median slip (mm),
+    median peak normal force (N)."""
     out: dict[str, dict[str, float]] = {}
     for name in dict.fromkeys(str(r["controller"]) for r in rows):
         mine = [r for r in rows if r["controller"] == name]
@@ -137,18 +150,21 @@ def summarize(rows: Sequence[dict[str, object]]) -> dict[str, dict[str, float]]:
             finite = [v for v in values if math.isfinite(v)]
             return float(np.median(finite)) if finite else math.nan
         out[name] = {"cases": float(len(mine)),
-                     "success_rate": sum(bool(r["success"]) for r in mine) / len(mine),
+                     "held_rate": sum(_held(r) for r in mine) / len(mine),
+                     "success_rate": sum(_true(r["success"]) for r in mine) / len(mine),
                      "slip_mm": median("slip_mm"), "peak_normal_n": median("peak_normal_n")}
     return out
 
 
 def chart(rows: Sequence[dict[str, object]], path: Path) -> Path:
-    """Three bar charts side by side: success rate, median slip, median peak force."""
+    """Four bar charts side by side: held rate, success rate (slip under 5 mm too), median
+    slip, median peak force."""
     summary = summarize(rows)
     names = list(summary)
-    fig = Figure(figsize=(10, 3.6), layout="constrained")
-    axes = fig.subplots(1, 3)
-    for ax, (key, label) in zip(axes, (("success_rate", "success rate"),
+    fig = Figure(figsize=(12, 3.6), layout="constrained")
+    axes = fig.subplots(1, 4)
+    for ax, (key, label) in zip(axes, (("held_rate", "held and placed"),
+                                       ("success_rate", "success (slip < 5 mm)"),
                                        ("slip_mm", "median slip (mm)"),
                                        ("peak_normal_n", "median peak normal force (N)")),
                                 strict=True):

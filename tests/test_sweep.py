@@ -48,7 +48,7 @@ def test_tiny_sweep_writes_the_table_and_chart_with_the_baselines(tmp_path: Path
     summary = sweep.summarize(rows)
     assert set(summary) == set(sweep.CONTROLLERS)
     for figures in summary.values():
-        assert 0.0 <= figures["success_rate"] <= 1.0
+        assert 0.0 <= figures["success_rate"] <= figures["held_rate"] <= 1.0
     # Squeezing to 15 mm under the width presses harder than touching it.
     tight = {r["object"]: float(str(r["peak_normal_n"])) for r in rows
              if r["controller"] == "open_loop_tight"}
