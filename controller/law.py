@@ -5,7 +5,15 @@ Pure and deterministic: no I/O, no clock, no globals. Forces are compression-pos
 
 Per step, over the active fingers of the grasp type:
 
-1. ``fn`` = mean normal force; ``ft`` = magnitude of the mean tangential vector (pad frames).
+1. ``fn`` = mean normal force. ``ft`` = the tangential load per finger: by default
+   (``force_model="net_load"``) the magnitude of the pads' summed load in the world frame
+   divided by the number of active fingers; with ``force_model="pad_shear"`` (DESIGN.md C1
+   read literally) the magnitude of the mean tangential vector of the pad frames.
+   Why the default: on the RH8D the thumb pad faces the index 25-55 degrees off-axis, so
+   part of every squeeze reads as pad shear; with ``pad_shear`` that raises f_min, which
+   squeezes harder, which raises f_min, until the thumb servo trips its overload cut-off
+   (measured on the virtual hand with the chips can). A squeeze is internal to the grasp
+   and cancels in the summed load, which is exactly what friction has to carry.
 2. Low-pass: ``x_hat <- a*x + (1-a)*x_hat`` with ``a_n`` for ``fn`` and ``a_t`` for ``ft``.
 3. Band: ``f_min = G*ft_hat + f_offset``, ``f_max = f_min + w``.
 4. GRASP: ``g -= K*(f_min - fn_hat)`` below the band, ``g += K*(fn_hat - f_max)`` above
@@ -15,9 +23,9 @@ Per step, over the active fingers of the grasp type:
 7. Support: the pad forces, rotated to the world frame and summed, point more than
    ``support_angle`` away from gravity with at least ``support_min`` newtons for
    ``support_debounce`` consecutive frames: GRASP becomes RELEASE. The sum is of the whole
-   pad forces by default (``support_force="total"``): by Newton it is exactly the load the
+   pad forces by default (``force_model="net_load"``): by Newton it is exactly the load the
    object puts on the hand, gravity plus whatever supports or pulls it. The paper sums the
-   tangential parts only (``support_force="tangential"``), which equals the load only when
+   tangential parts only (``force_model="pad_shear"``), which equals the load only when
    the pads face each other squarely; on the RH8D the thumb pad sits 25-38 degrees off the
    grasp axis in tripod and pinch postures, so part of every squeeze reads as tangential
    and a push from below never turns the tangential sum upward (measured in the virtual
@@ -255,7 +263,7 @@ def step(state: ControllerState, obs: Observation,
     if reason is None:
         net = _net_force_world(normal, tangential, obs.pad_rotations.tolist(),
                                obs.hand_orientation.tolist(), active,
-                               params.support_force == "total")
+                               params.force_model == "net_load")
         # With finite readings, a non-finite pose entry makes the net force non-finite.
         if not math.isfinite(net[0] + net[1] + net[2]):
             reason = Hold.BAD_POSE
@@ -265,8 +273,11 @@ def step(state: ControllerState, obs: Observation,
     state = _after_request(state, obs, params, grasp_type)
     n = len(active)
     fn = sum(readings[:n]) / n
-    tx, ty, tz = map(sum, zip(*[tangential[i] for i in active], strict=True))
-    ft = math.hypot(tx / n, ty / n, tz / n)
+    if params.force_model == "net_load":
+        ft = math.hypot(*net) / n
+    else:
+        tx, ty, tz = map(sum, zip(*[tangential[i] for i in active], strict=True))
+        ft = math.hypot(tx / n, ty / n, tz / n)
     fn_hat = params.alpha_normal * fn + (1.0 - params.alpha_normal) * state.normal_hat_n
     ft_hat = params.alpha_tangential * ft + (1.0 - params.alpha_tangential) * state.tangential_hat_n
     f_min = params.gain * ft_hat + params.force_offset_n

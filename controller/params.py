@@ -58,10 +58,11 @@ class ControllerParams(BaseModel):
         default=0.2, ge=0.0, description="least net pad load of a support push or a carry, N")
     support_debounce: int = Field(
         default=5, ge=1, description="consecutive support frames before RELEASE, count")
-    support_force: Literal["total", "tangential"] = Field(
-        default="total",
-        description="what the support test sums: whole pad forces (the object's load on the "
-        "hand) or, as the paper writes, their tangential parts only (see controller.law)")
+    force_model: Literal["net_load", "pad_shear"] = Field(
+        default="net_load",
+        description="how the tangential load and the support test are read from the pads: "
+        "the summed pad load in the world frame (the object's load on the hand), or, as the "
+        "paper writes, the pads' tangential parts only (see controller.law)")
     carry_frames: int = Field(
         default=5, ge=1,
         description="consecutive frames the load must pull along gravity in GRASP before a "

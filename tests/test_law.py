@@ -27,6 +27,7 @@ from controller import (
 PARAMS = ControllerParams()
 LOW, HIGH = PARAMS.size_range_m
 GRAVITY = np.array([0.0, 0.0, -1.0])
+SHEAR = PARAMS.model_copy(update={"force_model": "pad_shear"})
 
 forces = st.floats(-1.0, 25.0)
 sizes = st.floats(LOW, HIGH)
@@ -65,11 +66,22 @@ def states(draw: st.DrawFn, mode: Mode | None = None) -> ControllerState:
     )
 
 
-def _filtered(state: ControllerState, obs: Observation) -> tuple[float, float, float, float]:
-    """fn_hat, ft_hat, f_min, f_max as DESIGN.md C2-C3 define them."""
+def _net_load_world(obs: Observation, active: list[int]) -> np.ndarray:
+    """The active pads' loads (-normal, t_y, t_z), rotated to the world frame and summed."""
+    loads = obs.tangential_n[active].copy()
+    loads[:, 0] -= obs.normal_n[active]
+    return np.einsum("ij,fjk,fk->i", obs.hand_orientation, obs.pad_rotations[active], loads)
+
+
+def _filtered(state: ControllerState, obs: Observation,
+              params: ControllerParams = PARAMS) -> tuple[float, float, float, float]:
+    """fn_hat, ft_hat, f_min, f_max as DESIGN.md C2-C3 define them (per force model)."""
     active = list(ACTIVE_FINGERS[state.grasp_type])
     fn = float(np.mean(obs.normal_n[active]))
-    ft = float(np.linalg.norm(np.mean(obs.tangential_n[active], axis=0)))
+    if params.force_model == "net_load":
+        ft = float(np.linalg.norm(_net_load_world(obs, active))) / len(active)
+    else:
+        ft = float(np.linalg.norm(np.mean(obs.tangential_n[active], axis=0)))
     fn_hat = PARAMS.alpha_normal * fn + (1 - PARAMS.alpha_normal) * state.normal_hat_n
     ft_hat = PARAMS.alpha_tangential * ft + (1 - PARAMS.alpha_tangential) * state.tangential_hat_n
     f_min = PARAMS.gain * ft_hat + PARAMS.force_offset_n
@@ -109,15 +121,19 @@ EDGES = st.sampled_from([-1e-3, 0.0, 1e-3, 0.5, 1 - 1e-3, 1.0, 1 + 1e-3])
 def test_the_band_edges_decide_the_update(
     state: ControllerState, obs: Observation, where: float
 ) -> None:
-    """The filtered normal force placed ``where`` band widths above f_min (near the edges)."""
-    _, _, f_min, f_max = _filtered(state, obs)
+    """The filtered normal force placed ``where`` band widths above f_min (near the edges).
+
+    With the pad-shear model the band does not depend on the normal forces, so placing them
+    leaves it where it was (with the net-load model they are part of the load).
+    """
+    _, _, f_min, f_max = _filtered(state, obs, SHEAR)
     target = f_min + where * (f_max - f_min)
     fn = (target - (1 - PARAMS.alpha_normal) * state.normal_hat_n) / PARAMS.alpha_normal
     placed = Observation(np.full(5, fn), obs.tangential_n, obs.pad_rotations,
                          obs.hand_orientation, obs.dt_s)
-    _, cmd = step(state, placed, PARAMS)
+    _, cmd = step(state, placed, SHEAR)
     assert (cmd.normal_hat_n, cmd.f_min_n, cmd.f_max_n) == pytest.approx(
-        (_filtered(state, placed)[0], f_min, f_max), abs=1e-12)
+        (_filtered(state, placed, SHEAR)[0], f_min, f_max), abs=1e-12)
     # At an edge the two roundings of the same sum may differ in the last bit: classify by
     # the values the law itself reports, so the check is exact.
     fn_hat, f_min, f_max = cmd.normal_hat_n, cmd.f_min_n, cmd.f_max_n
@@ -411,6 +427,27 @@ def test_the_paper_tangential_sum_is_a_setting() -> None:
     obs = Observation(normal, tangential, pads, np.eye(3), 0.02)
     state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.05)
     _, total = step(state, obs, PARAMS)
-    _, paper = step(state, obs, PARAMS.model_copy(update={"support_force": "tangential"}))
+    _, paper = step(state, obs, PARAMS.model_copy(update={"force_model": "pad_shear"}))
     assert np.linalg.norm(total.net_force_world_n) == pytest.approx(0.0, abs=1e-9)
     assert np.linalg.norm(paper.net_force_world_n) == pytest.approx(4.0 * s, rel=1e-9)
+
+
+@settings(max_examples=50, deadline=None)
+@given(states(Mode.GRASP), loads(upward=False), st.floats(0.0, 20.0))
+def test_a_squeeze_alone_never_raises_the_threshold(
+    state: ControllerState, obs: Observation, squeeze_n: float
+) -> None:
+    """Equal and opposite pad loads are internal to the grasp: f_min must not follow them."""
+    hand, pads = obs.hand_orientation, obs.pad_rotations
+    squeeze_world = squeeze_n * hand @ np.array([0.0, 1.0, 0.0])
+    loads = obs.tangential_n.copy()
+    loads[:, 0] = -obs.normal_n
+    loads[0] += pads[0].T @ hand.T @ squeeze_world
+    loads[1] -= pads[1].T @ hand.T @ squeeze_world
+    tangential = loads.copy()
+    tangential[:, 0] = 0.0
+    squeezed = Observation(-loads[:, 0], tangential, pads, hand, obs.dt_s)
+    _, plain = step(state, obs, PARAMS)
+    _, tight = step(state, squeezed, PARAMS)
+    assert tight.f_min_n == pytest.approx(plain.f_min_n, abs=1e-9)
+    assert tight.net_force_world_n == pytest.approx(plain.net_force_world_n, abs=1e-9)

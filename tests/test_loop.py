@@ -47,7 +47,7 @@ from synergy.kinematics import fingertip_frames, grasp_size
 #: The scripted object puts its load in the pad planes and presses every pad alike, the
 #: paper's idealised contact, so the paper's tangential support test is the one to use.
 PARAMS = ControllerParams(k_grasp_m_per_n=0.004, force_offset_n=0.25, support_debounce=4,
-                          support_force="tangential")
+                          force_model="pad_shear")
 STIFFNESS_N_PER_M = 150.0
 WIDTH_M = 0.10
 ACTIVE = (0, 1, 2)
