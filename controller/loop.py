@@ -345,8 +345,9 @@ class GraspLoop:
             self._state, self._last = state, cmd
             if cmd.hold is None and self._pending == (request, grasp_type):
                 self._pending = (Request.NONE, None)
-        if self._log is not None:
-            self._log.write(frame.host_time_s, obs, cmd, sent, written - frame.host_time_s)
+        if self._log is not None:  # stamped on the board's clock: simulated time at any speed
+            stamp = frame.host_time_s if frame.board_time_s is None else frame.board_time_s
+            self._log.write(stamp, obs, cmd, sent, written - frame.host_time_s)
         self._account(frame, cmd, written, time.thread_time() - cpu0)
         if self._held_run > self._max_held:
             raise LoopStopped(f"grasp loop stopped, hand holds its last posture: "
