@@ -4,13 +4,15 @@
 The grasp axis (thumb to index) runs along world x, the palm faces down
 (``rh8d.virtual.world.TOP_GRASP``). The hand is placed so that, at the decoder's posture for
 the object's width, the thumb pad and the mean of the finger pads sit on either side of
-the object's axis, ``BELOW_TOP_M`` under its top. In a tripod the ring finger curls with the
-middle one and would land on a wide object before the index, so the hand is shifted along
-the finger row until the ring finger clears the object's side.
+the object's axis, ``BELOW_TOP_M`` under its top. Along the finger row the thumb-index line
+runs through the object's axis, so the object's weight does not twist it about the grasp
+axis; if the ring finger would then land on the object (it curls with the middle one in a
+tripod), the hand is shifted along the row only as far as the ring pad needs to clear it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,6 +59,19 @@ def half_extents(world: World) -> FloatArray:
     return np.asarray(rot @ np.array(spec.size[:2]), dtype=np.float64)
 
 
+def _ring_clear_shift(shape: str, half_x: float, half_y: float, row: FloatArray,
+                      fingers: tuple[int, ...]) -> float:
+    """The largest shift along the finger row (from the pads' centre on the object's axis)
+    that keeps the ring pad ``RING_CLEARANCE_M`` off the object's side, m."""
+    ring = row[3, :2] - row[list(fingers), :2].mean(axis=0)
+    if shape == "box":
+        return float(-(half_y + RING_CLEARANCE_M) - ring[1])
+    reach = half_x + RING_CLEARANCE_M  # a cylinder: the ring pad outside its circle
+    if abs(ring[0]) >= reach:
+        return math.inf
+    return float(-math.sqrt(reach**2 - ring[0] ** 2) - ring[1])
+
+
 def posture(decoder: PostureDecoder, grasp_type: str, size_m: float) -> FloatArray:
     """The decoder's eight actuator targets (wrist rotation 0) at a grasp size."""
     targets = decoder.decode(grasp_type, size_m).targets
@@ -74,12 +89,13 @@ def place(world: World, decoder: PostureDecoder, grasp_type: str,
     half_x, half_y = half_extents(world)
     contact = posture(decoder, grasp_type, 2 * half_x + 0.004)
     fingers = (0, 0, 1, 2) if grasp_type != "pinch" else (0, 1)
-    y_shift = 0.0
+    pads, _ = world.pad_frames_at(contact)
+    row = pads @ TOP_GRASP.T  # pad positions rotated into the world
+    # Along the finger row the object's axis sits on the thumb-index line, so its weight
+    # does not twist it about the grasp axis (only torsional friction would resist).
+    y_shift = row[list(fingers), 1].mean() - row[:2, 1].mean()
     if grasp_type != "pinch":
-        pads, _ = world.pad_frames_at(contact)
-        row = pads @ TOP_GRASP.T  # pad positions rotated into the world
-        ring_from_centre = row[3, 1] - row[list(fingers), 1].mean()
-        y_shift = min(0.0, -(half_y + RING_CLEARANCE_M) - ring_from_centre)
+        y_shift = min(y_shift, _ring_clear_shift(spec.shape, half_x, half_y, row, fingers))
     centre = np.array([xy[0] + THUMB_SHIFT_M, xy[1] + y_shift, z])
     flange = world.flange_position_for(contact, centre, TOP_GRASP, fingers=fingers)
     low, high = decoder.size_range
