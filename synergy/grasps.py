@@ -8,19 +8,27 @@ flexion 0..1.57 rad); thumb adduction in radians (+0.785 = full opposition).
 
 Rules (nominal family, before variation):
 
-- **tripod** (thumb, index, middle): thumb opposed, adduction 0.785 -> 0.585;
-  thumb flexion 0 -> 0.45 and index flexion 0 -> 0.65 of range; the middle finger closes
-  with the index (index angle + 0.05 rad) so its pad sits beside the index pad; ring and
-  little curl along with the middle (middle angle + 0.10 rad).
+- **tripod** (thumb, index, middle), in three phases of ``c`` (piecewise linear, knots at
+  1/3 and 2/3): with the thumb fully opposed (adduction 0.785) the index closes to 0.34
+  of range; then the thumb swings toward the index (adduction 0.785 -> 0.485) while the
+  index closes to 0.40; last the thumb flexes 0 -> 0.36 of range and the index closes to
+  0.52. Closing the index first and flexing the thumb last makes the thumb pad face the
+  index pad: at 40-60 mm their normals are about 40 degrees from anti-parallel (a
+  straight-line closure: 51-53) and each normal stays within about 40 degrees of the line
+  between the pads. The middle finger closes with the index (index angle + 0.05 rad) so
+  its pad sits beside the index pad.
 - **pinch** (thumb, index): the thumb comes further toward the index tip, adduction
   0.785 -> 0.485; thumb 0 -> 0.4 and index 0 -> 0.6 of range; middle, ring and little
   stay open (0.05 rad, relaxed).
-- **lateral tripod** (thumb, index, middle): the thumb swings toward the side of the index
-  as the hand closes (adduction 0.785 -> 0.335), thumb 0 -> 0.4 and index 0 -> 0.7 of
-  range; the middle finger curls deeper than the index (index angle + 0.35 c rad) and
-  props the object from the side; ring and little are curled out of the way
-  (0.9 + 0.4 c rad).
+- **lateral tripod** (thumb, index, middle): the tripod's phases and index and thumb
+  flexion, but the thumb swings toward the side of the index (adduction
+  0.785 -> 0.70 -> 0.35); the middle finger curls deeper than the index
+  (index angle + 0.35 c rad) and props the object from the side.
 
+In both tripods only thumb, index and middle touch the object: ring and little stay
+relaxed at 0.3 of the middle's angle, always less flexed than the middle, so their pads
+stay behind the middle pad's line (a person's teleoperated tripod; curled past the middle
+they would touch a wide object first).
 In all three the thumb and index pads face each other (the angle between each pad normal
 and the line to the other pad is under 60 degrees) from 50 mm down to 20 mm.
 Each family is used only where its grasp size falls monotonically with ``c``. A sample
@@ -54,18 +62,29 @@ _UPPER = np.array([ACTUATOR_RANGES[n].upper for n in POSTURE_ACTUATORS])
 
 #: Columns of the variation array ``e`` (N, 7); columns 0 and 1 are the wrist angles.
 _THUMB_ADDUCTION, _THUMB_CLOSURE, _INDEX_CLOSURE, _MIDDLE, _RING = 2, 3, 4, 5, 6
+#: Ring and little flex this share of the middle's angle in the tripod families.
+_RING_SHARE = 0.3
+#: Closures at which the tripod families change phase (their actuators are piecewise linear).
+_KNOTS = np.array([0.0, 1 / 3, 2 / 3, 1.0])
+
+
+def _tripods(
+    c: FloatArray, e: FloatArray, adduction: list[float], middle_lead: float | FloatArray
+) -> FloatArray:
+    """Both tripods: index first, thumb flexion last; ``middle_lead`` is middle - index (rad)."""
+    index = np.interp(c, _KNOTS, [0.0, 0.34, 0.40, 0.52]) * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX
+    middle = index + middle_lead + e[:, _MIDDLE]
+    return np.stack([
+        np.interp(c, _KNOTS, adduction) + e[:, _THUMB_ADDUCTION],
+        np.interp(c, _KNOTS, [0.0, 0.0, 0.0, 0.36]) * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
+        index,
+        middle,
+        _RING_SHARE * middle + e[:, _RING],
+    ], axis=-1)
 
 
 def _tripod(c: FloatArray, e: FloatArray) -> FloatArray:
-    index = 0.65 * c * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX
-    middle = index + 0.05 + e[:, _MIDDLE]
-    return np.stack([
-        0.785 - 0.20 * c + e[:, _THUMB_ADDUCTION],
-        0.45 * c * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
-        index,
-        middle,
-        middle + 0.10 + e[:, _RING],
-    ], axis=-1)
+    return _tripods(c, e, [0.785, 0.785, 0.485, 0.485], 0.05)
 
 
 def _pinch(c: FloatArray, e: FloatArray) -> FloatArray:
@@ -79,14 +98,7 @@ def _pinch(c: FloatArray, e: FloatArray) -> FloatArray:
 
 
 def _lateral_tripod(c: FloatArray, e: FloatArray) -> FloatArray:
-    index = 0.7 * c * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX
-    return np.stack([
-        0.785 - 0.45 * c + e[:, _THUMB_ADDUCTION],
-        0.4 * c * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
-        index,
-        index + 0.35 * c + e[:, _MIDDLE],
-        0.9 + 0.4 * c + e[:, _RING],
-    ], axis=-1)
+    return _tripods(c, e, [0.785, 0.70, 0.35, 0.35], 0.35 * c)
 
 
 _FAMILIES: dict[str, Callable[[FloatArray, FloatArray], FloatArray]] = {

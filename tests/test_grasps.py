@@ -53,11 +53,44 @@ def test_sizes_cover_the_range_evenly(data: Data, name: str) -> None:
     assert counts.min() > 0.5 * counts.mean()
 
 
-def test_tripod_middle_closes_with_the_index_and_ring_little_follow(data: Data) -> None:
+def test_tripod_middle_closes_with_the_index(data: Data) -> None:
     q, _ = rows(data, "tripod")
     gap = q[:, J["middle_flexion"]] - q[:, J["index_flexion"]]
     assert np.all(np.abs(gap) < 0.25) and abs(np.mean(gap) - 0.05) < 0.02
-    assert np.mean(q[:, J["ring_little_flexion"]] - q[:, J["middle_flexion"]]) > 0.05
+
+
+TRIPODS = ("tripod", "lateral_tripod")
+
+
+@pytest.mark.parametrize("name", TRIPODS)
+def test_tripod_ring_and_little_stay_less_flexed_than_the_middle(data: Data, name: str) -> None:
+    q, _ = rows(data, name)
+    middle, ring = q[:, J["middle_flexion"]], q[:, J["ring_little_flexion"]]
+    closed = middle > 0.5
+    assert closed.sum() > 100 and np.all(ring[closed] < middle[closed])
+    assert np.mean(ring[middle > 0.3] - middle[middle > 0.3]) < -0.2
+
+
+def sweep(name: str, sizes_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pad positions and rotations of the nominal family at the given grasp sizes."""
+    closure, sizes = nominal_curve(name)
+    c = np.interp(sizes_m, sizes[::-1], closure[::-1])
+    return fingertip_frames(full_q(family(name, c)))
+
+
+@pytest.mark.parametrize("name", TRIPODS)
+def test_tripod_ring_and_little_pads_stay_away_from_the_object(name: str) -> None:
+    pos, _ = sweep(name, np.linspace(0.02, 0.13, 23))
+    centre = (pos[:, 0] + pos[:, 1]) / 2  # the object sits between thumb and index pads
+    reach = np.linalg.norm(pos - centre[:, None], axis=-1)
+    assert np.all(reach[:, 3:].min(axis=1) > reach[:, 2] + 0.015)
+
+
+@pytest.mark.parametrize("name", TRIPODS)
+def test_tripod_thumb_pad_opposes_the_index_pad_at_mid_sizes(name: str) -> None:
+    _, rot = sweep(name, np.linspace(0.04, 0.07, 13))
+    cos = np.einsum("ni,ni->n", rot[:, 0, :, 0], -rot[:, 1, :, 0])
+    assert np.all(np.degrees(np.arccos(cos)) < 52)  # a straight-line closure: 51-60
 
 
 def test_pinch_keeps_middle_ring_and_little_open(data: Data) -> None:
@@ -76,7 +109,6 @@ def test_lateral_tripod_swings_the_thumb_and_curls_the_middle_deeper(data: Data)
     assert q_lat[small_lat, adduction].mean() < q_tri[small_tri, adduction].mean() - 0.1
     deeper = q_lat[small_lat, J["middle_flexion"]] - q_lat[small_lat, J["index_flexion"]]
     assert deeper.mean() > 0.2
-    assert np.all(q_lat[:, J["ring_little_flexion"]] > 0.7)
 
 
 @pytest.mark.parametrize("name", GRASP_TYPES)
