@@ -1,6 +1,7 @@
 # PostureDecoder on the shipped model: limits, clamping, batch == single, quality by FK, bad files.
 from __future__ import annotations
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -19,7 +20,7 @@ from synergy.cli import main
 from synergy.dataset import GraspSet
 from synergy.evaluate import evaluate
 from synergy.grasps import GRASP_TYPES, full_q, generate
-from synergy.kinematics import grasp_size
+from synergy.kinematics import fingertip_frames, grasp_size
 
 SHIPPED = Path(__file__).parents[1] / "synergy" / "models" / "rh8d_right.onnx"
 LOWER = np.array([ACTUATOR_RANGES[n].lower for n in POSTURE_ACTUATORS])
@@ -42,8 +43,22 @@ def test_the_shipped_model_describes_itself() -> None:
 
 def test_the_shipped_model_was_trained_on_the_data_model_md_names() -> None:
     q, types, sizes = generate(3000, seed=0)
-    assert GraspSet(q, types, sizes).sha256() == DECODER.metadata["training_data_sha256"]
-    assert "--per-type 3000 --seed 0" in (SHIPPED.parent / "MODEL.md").read_text()
+    digest = GraspSet(q, types, sizes).sha256()
+    assert digest == DECODER.metadata["training_data_sha256"]
+    notes = (SHIPPED.parent / "MODEL.md").read_text()
+    assert "--per-type 3000 --seed 0" in notes and digest in notes
+    assert hashlib.sha256(SHIPPED.read_bytes()).hexdigest() in notes
+
+
+@pytest.mark.parametrize("name", ["tripod", "lateral_tripod"])
+def test_shipped_tripods_keep_ring_little_back_and_the_thumb_facing_the_index(name: str) -> None:
+    lo, hi = DECODER.size_range
+    q = DECODER.decode_batch([name] * 50, np.linspace(lo, hi, 50))
+    middle, ring = q[:, POSTURE_ACTUATORS.index("middle_flexion")], q[:, -1]
+    assert np.all(ring <= 0.35 * middle + 0.03)  # the rule: 0.3 of the middle's angle
+    _, rot = fingertip_frames(full_q(DECODER.decode_batch([name] * 7, np.linspace(0.04, 0.07, 7))))
+    cos = np.einsum("ni,ni->n", rot[:, 0, :, 0], -rot[:, 1, :, 0])
+    assert np.all(np.degrees(np.arccos(cos)) < 52)  # the model before: 48-60 degrees
 
 
 @pytest.mark.parametrize("name", GRASP_TYPES)
