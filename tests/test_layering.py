@@ -1,4 +1,4 @@
-# Enforces the package layering of DESIGN.md / docs/CONTRACTS.md: a lower layer never imports a higher one.
+# Enforces the package layering of DESIGN.md and docs/CONTRACTS.md: no layer imports a higher one.
 """Static check of every ``import`` in the four packages against the layering rules."""
 
 from __future__ import annotations
