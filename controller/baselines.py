@@ -42,11 +42,11 @@ class _FrameLoop:
     name = "baseline"
 
     def __init__(self, hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder,
-                 params: ControllerParams) -> None:
+                 params: ControllerParams, grasp_type: GraspType = GraspType.TRIPOD) -> None:
         self._hand, self._sensors, self._decoder, self.params = hand, sensors, decoder, params
         self._lock = threading.Lock()
         self._mode = Mode.OPEN
-        self._grasp_type = GraspType.TRIPOD
+        self._grasp_type = grasp_type  # also the open hand's posture family
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._error: BaseException | None = None
@@ -110,8 +110,9 @@ class OpenLoopGrasp(_FrameLoop):
     """Close the synergy posture to ``size_m`` and hold it (open again on release)."""
 
     def __init__(self, hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder,
-                 params: ControllerParams, size_m: float, name: str) -> None:
-        super().__init__(hand, sensors, decoder, params)
+                 params: ControllerParams, size_m: float, name: str,
+                 grasp_type: GraspType = GraspType.TRIPOD) -> None:
+        super().__init__(hand, sensors, decoder, params, grasp_type)
         self.name = name
         self._open = params.size_range_m[1]
         self._target = float(np.clip(size_m, *params.size_range_m))
@@ -137,8 +138,8 @@ class PerFingerForce(_FrameLoop):
     name = "per_finger"
 
     def __init__(self, hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder,
-                 params: ControllerParams) -> None:
-        super().__init__(hand, sensors, decoder, params)
+                 params: ControllerParams, grasp_type: GraspType = GraspType.TRIPOD) -> None:
+        super().__init__(hand, sensors, decoder, params, grasp_type)
         self._open = self._posture(params.size_range_m[1])
         self._targets = dict(self._open)
         self._fn = np.zeros(len(FINGERS))
@@ -186,15 +187,15 @@ class PerFingerForce(_FrameLoop):
 def open_loop_factory(size_m: float, name: str) -> Callable[..., OpenLoopGrasp]:
     """A controller factory for the experiment rig: open loop at ``size_m``."""
     def make(hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder, arm: object,
-             params: ControllerParams, log: Path | None) -> OpenLoopGrasp:
-        return OpenLoopGrasp(hand, sensors, decoder, params, size_m, name)
+             params: ControllerParams, log: Path | None, grasp_type: GraspType) -> OpenLoopGrasp:
+        return OpenLoopGrasp(hand, sensors, decoder, params, size_m, name, grasp_type)
     return make
 
 
 def per_finger_factory(hand: HandLike, sensors: SensorsLike, decoder: PostureDecoder,
                        arm: object, params: ControllerParams,
-                       log: Path | None) -> PerFingerForce:
+                       log: Path | None, grasp_type: GraspType) -> PerFingerForce:
     """A controller factory for the experiment rig: per-finger force control."""
-    return PerFingerForce(hand, sensors, decoder, params)
+    return PerFingerForce(hand, sensors, decoder, params, grasp_type)
 
 

@@ -45,12 +45,10 @@ STALE_AFTER_S = 2.0
 #: tripping the firmware's overload cut-off (the firmware default is 1000 mA).
 CURRENT_LIMIT_MA = round(STALL_CURRENT_MA)
 
-#: Settings tuned on the virtual hand (see docs in controller/experiments/__init__.py):
-#: used until controller.params carries them as its defaults.
-TUNED_PARAMS = ControllerParams(
-    gain=2.0, k_grasp_m_per_n=0.002, band_n=1.0, support_min_n=0.3, carry_frames=25,
-    support_debounce=5,
-)
+#: The controller settings of the experiments: the defaults (controller.params), with
+#: support detection armed only after 25 carried frames (0.5 s) so that a nudge during the
+#: lift never reads as a support.
+TUNED_PARAMS = ControllerParams(carry_frames=25)
 
 
 class GraspController(Protocol):
@@ -110,14 +108,16 @@ class SynergyController:
         self.loop.close()
 
 
-#: Builds a controller from the drivers: (hand, sensors, decoder, arm pose, params, log path).
+#: Builds a controller from the drivers: (hand, sensors, decoder, arm pose, params, log path,
+#: grasp type: the open hand already takes that family's posture, so the approach matches).
 ControllerFactory = Callable[..., GraspController]
 
 
 def synergy_factory(hand: object, sensors: FTS3, decoder: PostureDecoder, arm: object,
-                    params: ControllerParams, log: Path | None) -> GraspController:
+                    params: ControllerParams, log: Path | None,
+                    grasp_type: GraspType) -> GraspController:
     loop = GraspLoop(hand, sensors, decoder, arm, params=params, log=log,  # type: ignore[arg-type]
-                     frame_timeout_s=STALE_AFTER_S)
+                     frame_timeout_s=STALE_AFTER_S, initial_grasp_type=grasp_type)
     return SynergyController(loop)
 
 
@@ -146,13 +146,17 @@ class VirtualRig:
         self._wall0 = time.perf_counter()
 
     def start(self, factory: ControllerFactory, params: ControllerParams,
-              log: Path | None) -> GraspController:
+              log: Path | None, grasp_type: GraspType) -> GraspController:
         """Open the drivers on the ptys, start physics and the controller."""
         self.hand = RH8D.open(self.sim.control_port)
         self.hand.set_current_limits({name: CURRENT_LIMIT_MA for name in ACTUATORS})
+        # The decoder drives the other seven joints; without a goal the wrist rotation's
+        # servo has torque off and the hand swings about the forearm (the chips can: 90 deg).
+        self.hand.command({"wrist_rotation": 0.0})
         self.sensors = FTS3(self.sim.sensor_port, stale_after_s=STALE_AFTER_S)
         self.sensors.enable_time()
-        self.controller = factory(self.hand, self.sensors, self.decoder, self.arm, params, log)
+        self.controller = factory(self.hand, self.sensors, self.decoder, self.arm, params, log,
+                                  grasp_type)
         self.controller.start()
         return self.controller
 
