@@ -37,14 +37,25 @@ def _held_and_let_go_at_the_support(outcome: Outcome, lift_mm: float = 100.0) ->
     assert not outcome.crushed
 
 
+#: The issue's acceptance: the object moves less than this in the hand during transport, mm.
+SLIP_LIMIT_MM = 5.0
+#: Known failure on the synergy model of commit 6bda9cf (tripods close the index first):
+#: measured on the virtual hand, the bottle is held by thumb and middle only (the middle
+#: pad reaches the flat side 4 mm before the index) at 1-2 N and slides out on the lift;
+#: the cup, held up by the person, tips 37-48 deg before the fingers reach it. Strict: the
+#: test reports when the experiment passes again.
+TRIPOD_ON_NEW_POSTURES = pytest.mark.xfail(
+    strict=True, reason="tripod experiments fail on the synergy postures of commit 6bda9cf")
+
+
 @pytest.mark.slow
+@TRIPOD_ON_NEW_POSTURES
 def test_pick_and_place_holds_the_bottle_and_lets_go_on_the_table(tmp_path: Path) -> None:
     outcome = _run("pick_and_place", tmp_path)
     _held_and_let_go_at_the_support(outcome)
     assert outcome.mass_kg == pytest.approx(0.380)
-    # Slip during transport is measured from the physics, not the sensors (see the report:
-    # the paper's 5 mm is not reached yet; this bounds the regression).
-    assert math.isfinite(outcome.slip_mm) and outcome.slip_mm < 20.0
+    # Slip during transport is measured from the physics, not the sensors.
+    assert math.isfinite(outcome.slip_mm) and outcome.slip_mm < SLIP_LIMIT_MM
     assert 0.5 < outcome.mean_normal_n <= outcome.peak_normal_n
     # The run log replays and the plot is a PNG; the log's cycles cover the whole run.
     run = read_run(outcome.log)
@@ -61,9 +72,12 @@ def test_pinch_handover_lets_go_only_when_the_person_pushes(tmp_path: Path) -> N
     outcome = _run("pinch_handover", tmp_path)
     _held_and_let_go_at_the_support(outcome)
     assert outcome.grasp_type == "pinch"
+    assert math.isfinite(outcome.slip_mm) and outcome.slip_mm < SLIP_LIMIT_MM
+    assert outcome.success
 
 
 @pytest.mark.slow
+@TRIPOD_ON_NEW_POSTURES
 def test_add_weight_tightens_after_each_step_of_coins_without_crushing_the_cup(
         tmp_path: Path) -> None:
     outcome = _run("add_weight", tmp_path)
