@@ -13,12 +13,15 @@ from hypothesis import strategies as st
 
 from controller.experiments import EXPERIMENTS, Outcome, RunConfig, run_experiment
 from controller.experiments.cli import main as cli_main
+from controller.experiments.placement import THUMB_GAP_M, place, posture
 from controller.experiments.runner import Experiment, Run
 from controller.runlog import read_run
 from rh8d.virtual import objects
 from rh8d.virtual.arm import Arm, ArmError, min_jerk, rotate_about_world, slerp
 from rh8d.virtual.person import Person
 from rh8d.virtual.simulation import Simulation
+from rh8d.virtual.world import World, WorldError
+from synergy import PostureDecoder
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -201,3 +204,21 @@ def test_arm_moves_the_flange_along_a_min_jerk_path_in_simulated_time() -> None:
         turned = sim.world.flange_target().quat
         assert 2 * math.acos(min(1.0, abs(float(np.dot(turned, start.quat))))) == \
             pytest.approx(min_jerk(0.24 / 0.5) * math.pi / 2, abs=1e-6)
+
+
+@pytest.mark.parametrize("name", ["bottle", "chips_can", "plastic_cup"])
+def test_tripod_placement_leaves_the_open_thumb_just_clear_of_the_object(name: str) -> None:
+    world = World(objects.get(name))
+    decoder = PostureDecoder.load()
+    placement = place(world, decoder, "tripod")
+    open_hand = posture(decoder, "tripod", placement.pregrasp_size_m)
+    clearance = world.finger_clearance(open_hand, placement.flange_pos, placement.flange_quat,
+                                       "thumb")
+    assert clearance == pytest.approx(THUMB_GAP_M, abs=3e-4)
+    # Closed to the object's width, the thumb and the index reach into it (they grip).
+    width = posture(decoder, "tripod", 2 * objects.get(name).size[0] - 0.004)
+    for finger in ("thumb", "index"):
+        assert world.finger_clearance(width, placement.flange_pos, placement.flange_quat,
+                                      finger) < 0.0
+    with pytest.raises(WorldError, match="finger"):
+        world.finger_clearance(open_hand, placement.flange_pos, placement.flange_quat, "toe")

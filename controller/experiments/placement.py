@@ -4,10 +4,14 @@
 The grasp axis (thumb to index) runs along world x, the palm faces down
 (``rh8d.virtual.world.TOP_GRASP``). The hand is placed so that, at the decoder's posture for
 the object's width, the thumb pad and the mean of the finger pads sit on either side of
-the object's axis, ``BELOW_TOP_M`` under its top. Along the finger row the thumb-index line
-runs through the object's axis, so the object's weight does not twist it about the grasp
-axis; if the ring finger would then land on the object (it curls with the middle one in a
-tripod), the hand is shifted along the row only as far as the ring pad needs to clear it.
+the object's axis, ``BELOW_TOP_M`` under its top. In a tripod the hand is then moved along
+the grasp axis until the open thumb's nearest link is ``THUMB_GAP_M`` off the object's
+side: the thumb hardly moves as the grasp closes, and a thumb placed on the side scrapes
+down it on the approach (its middle link, which has no sensor, pressed the chips can and
+tipped it). Along the finger row the thumb-index line runs through the object's axis, so
+the object's weight does not twist it about the grasp axis; if the ring finger would then
+land on the object, the hand is shifted along the row only as far as its pad must move to
+clear it.
 """
 
 from __future__ import annotations
@@ -29,9 +33,9 @@ MIN_HEIGHT_M = 0.02
 PREGRASP_MARGIN_M = 0.03
 #: Clearance of the ring finger beyond a box's side, m (phalanx radius and some).
 RING_CLEARANCE_M = 0.005
-#: The hand's shift along the grasp axis, away from the thumb (which reaches the object
-#: first: its pad is tilted and its rim touches before the pad frame's origin), m.
-THUMB_SHIFT_M = 0.0
+#: The open tripod thumb's clearance off the object's side, m (the fingers bring the object
+#: onto it).
+THUMB_GAP_M = 0.001
 #: Height of the approach above the grasp pose, m.
 APPROACH_M = 0.08
 
@@ -96,8 +100,12 @@ def place(world: World, decoder: PostureDecoder, grasp_type: str,
     y_shift = row[list(fingers), 1].mean() - row[:2, 1].mean()
     if grasp_type != "pinch":
         y_shift = min(y_shift, _ring_clear_shift(spec.shape, half_x, half_y, row, fingers))
-    centre = np.array([xy[0] + THUMB_SHIFT_M, xy[1] + y_shift, z])
+    centre = np.array([xy[0], xy[1] + y_shift, z])
     flange = world.flange_position_for(contact, centre, TOP_GRASP, fingers=fingers)
     low, high = decoder.size_range
     pregrasp = float(min(max(2 * half_x + PREGRASP_MARGIN_M, low), high))
-    return GraspPlacement(flange, quat_from_matrix(TOP_GRASP), pregrasp)
+    quat = quat_from_matrix(TOP_GRASP)
+    open_hand = posture(decoder, grasp_type, pregrasp)
+    for _ in range(3 if grasp_type != "pinch" else 0):  # the pinch is already clear of it
+        flange[0] += world.finger_clearance(open_hand, flange, quat, "thumb") - THUMB_GAP_M
+    return GraspPlacement(flange, quat, pregrasp)

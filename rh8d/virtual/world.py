@@ -592,6 +592,33 @@ class World:
             raise WorldError(f"frame must be 'base' or 'world', got {frame!r}")
         return (pos - base_pos) @ base_rot, np.einsum("ji,fjk->fik", base_rot, rot)
 
+    def finger_clearance(self, q8: Vec, flange_pos: Vec, flange_quat: Vec,
+                         finger: str) -> float:
+        """Least distance from ``finger``'s links to the object, m (negative: they overlap),
+        with the hand at a flange pose and posture and the object where it is now.
+
+        Computed on a copy, like :meth:`pad_frames_at`: how a script checks that the open
+        hand clears the object before it closes.
+        """
+        if finger not in desc.FINGERS:
+            raise WorldError(f"finger must be one of {desc.FINGERS}, got {finger!r}")
+        m = self.model
+        d = mujoco.MjData(m)
+        d.qpos[:] = self.data.qpos
+        d.qpos[self._arm_qadr:self._arm_qadr + 3] = _as_array(flange_pos, (3,), "flange position")
+        d.qpos[self._arm_qadr + 3:self._arm_qadr + 7] = _unit_quat(flange_quat)
+        self._set_hand_joints(d, np.clip(_as_array(q8, (8,), "q8"), self._ctrl_lo,
+                                         self._ctrl_hi))
+        mujoco.mj_kinematics(m, d)
+        body = m.body("object").id
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(b)) or ""
+                 for b in m.geom_bodyid]
+        links = [g for g, name in enumerate(names) if name.startswith(f"{finger}_")]
+        objects = np.flatnonzero(m.geom_bodyid == body)
+        reach = 0.1  # distances beyond this are reported as this
+        return float(min(mujoco.mj_geomDistance(m, d, int(g), int(o), reach, None)
+                         for g in links for o in objects))
+
     def flange_position_for(self, q8: Vec,
                             target: Vec,
                             rotation: FloatArray, fingers: Sequence[int] = (0, 1, 2),
