@@ -92,6 +92,11 @@ _SOLIMP = "0.95 0.99 0.001"
 _EQ_SOLREF = "0.004 1"
 _PERSON_STIFFNESS = 300.0  # N/m
 _PERSON_DAMPING = 20.0  # N s/m
+# A person's grip also keeps the object upright (a 10 g cup held at one point tumbled in a
+# few seconds); the torque is capped at the force cap times PERSON_GRIP_M.
+_PERSON_TILT_STIFFNESS = 0.05  # N m/rad
+_PERSON_TILT_DAMPING = 0.002  # N m s/rad
+_PERSON_GRIP_M = 0.03
 
 JOINT_DAMPING = 0.002  # N m s/rad, bearing friction; the servos' damping is in the actuators
 #: Forearm collision capsule (radius, from and to along the base z axis), metres; the
@@ -743,7 +748,18 @@ class World:
             norm = float(np.linalg.norm(force))
             if norm > cap:
                 force = force * (cap / norm)
+            rot = d.xmat[self._object_body].reshape(3, 3)
+            spin = rot @ d.qvel[self._obj_vadr + 3:self._obj_vadr + 6]  # world frame
+            torque = (_PERSON_TILT_STIFFNESS * np.cross(rot[:, 2], (0.0, 0.0, 1.0))
+                      - _PERSON_TILT_DAMPING * spin)
+            limit = cap * _PERSON_GRIP_M
+            size = float(np.linalg.norm(torque))
+            if size > limit:
+                torque = torque * (limit / size)
+        else:
+            torque = np.zeros(3)
         self.data.xfrc_applied[self._object_body, :3] = force
+        self.data.xfrc_applied[self._object_body, 3:] = torque
 
     def pad_forces(self) -> FloatArray:
         """The contact force on each pad (5, 3) N, in its pad frame (x = outward normal).
