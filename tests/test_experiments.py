@@ -42,11 +42,12 @@ def _held_and_let_go_at_the_support(outcome: Outcome, lift_mm: float = 100.0) ->
 
 #: The issue's acceptance: the object moves less than this in the hand during transport, mm.
 SLIP_LIMIT_MM = 5.0
-#: Known failure on the synergy model of commit 6bda9cf (tripods close the index first):
-#: measured on the virtual hand, the bottle is held by thumb and middle only (the middle
+#: Known failures on the synergy model of commit 6bda9cf (tripods close the index first),
+#: measured on the virtual hand: the bottle is held by thumb and middle only (the middle
 #: pad reaches the flat side 4 mm before the index) at 1-2 N and slides out on the lift;
-#: the cup, held up by the person, tips 37-48 deg before the fingers reach it. Strict: the
-#: test reports when the experiment passes again.
+#: the cup is received, lifted and handed back, but its grasp settles 0.9 N above f_min
+#: (inside the 1.0 N band), so added coins never make it tighten. Strict: the tests report
+#: when the experiments pass again.
 TRIPOD_ON_NEW_POSTURES = pytest.mark.xfail(
     strict=True, reason="tripod experiments fail on the synergy postures of commit 6bda9cf")
 
