@@ -57,8 +57,9 @@ filters, counters and mode untouched, the request not consumed) and the command'
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from enum import StrEnum
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -131,9 +132,9 @@ class Observation:
     grasp_type: GraspType | None = None  # with a GRASP request; None keeps the present type
 
 
-@dataclass(frozen=True)
-class ControllerState:
-    """Everything the law remembers between steps."""
+class ControllerState(NamedTuple):
+    """Everything the law remembers between steps (a NamedTuple: built every step, and a
+    frozen dataclass's field-by-field ``__init__`` cost a third of the step)."""
 
     mode: Mode
     grasp_type: GraspType
@@ -151,8 +152,7 @@ class ControllerState:
         return cls(Mode.OPEN, grasp_type, params.size_range_m[1])
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
     """The grasp to send, and the signals a plot or log needs (forces in N, angles in rad)."""
 
     grasp_size_m: float
@@ -201,13 +201,13 @@ def _after_request(state: ControllerState, obs: Observation, params: ControllerP
                    grasp_type: GraspType) -> ControllerState:
     """Apply the operator's request (mode changes only; OPEN also opens the grasp)."""
     if obs.request is Request.OPEN:
-        return replace(state, mode=Mode.OPEN, grasp_size_m=params.size_range_m[1],
+        return state._replace(mode=Mode.OPEN, grasp_size_m=params.size_range_m[1],
                        support_count=0, carried_count=0)
     if obs.request is Request.GRASP:
-        return replace(state, mode=Mode.GRASP, support_count=0, carried_count=0,
+        return state._replace(mode=Mode.GRASP, support_count=0, carried_count=0,
                        grasp_type=grasp_type)
     if obs.request is Request.RELEASE and state.mode is Mode.GRASP:
-        return replace(state, mode=Mode.RELEASE, support_count=0)
+        return state._replace(mode=Mode.RELEASE, support_count=0)
     return state
 
 

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -386,7 +385,7 @@ def test_a_push_before_the_object_was_carried_never_releases(
     state: ControllerState, run: list[Observation]
 ) -> None:
     """An object still on the table (or nudged while closing) is not being set down."""
-    state = replace(state, carried_count=0)
+    state = state._replace(carried_count=0)
     for obs in run:
         state, cmd = step(state, obs, PARAMS)
         assert cmd.mode is Mode.GRASP and not cmd.support_armed
@@ -397,7 +396,7 @@ def test_a_push_before_the_object_was_carried_never_releases(
 def test_carrying_arms_support_detection_after_carry_frames(
     state: ControllerState, data: st.DataObject
 ) -> None:
-    state = replace(state, carried_count=0, support_count=0)
+    state = state._replace(carried_count=0, support_count=0)
     armed = []
     for _ in range(PARAMS.carry_frames):
         state, cmd = step(state, data.draw(loads(upward=False)), PARAMS)
