@@ -71,9 +71,10 @@ class ControllerParams(BaseModel):
         "the summed pad load in the world frame (the object's load on the hand), or, as the "
         "paper writes, the pads' tangential parts only (see controller.law)")
     carry_frames: int = Field(
-        default=5, ge=1,
+        default=25, ge=1,
         description="consecutive frames the load must pull along gravity in GRASP before a "
-        "support can release, count")
+        "support can release (25 = 0.5 s at 50 Hz: a nudge during the lift is no support), "
+        "count")
     stale_after_s: float = Field(
         default=0.1, gt=0.0,
         description="a frame later than this after the previous one is stale, s")

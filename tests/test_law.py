@@ -392,18 +392,21 @@ def test_a_push_before_the_object_was_carried_never_releases(
 
 
 @settings(max_examples=30, deadline=None)
-@given(states(Mode.GRASP), st.data())
+@given(states(Mode.GRASP), st.lists(loads(upward=False), min_size=1, max_size=4),
+       st.lists(loads(upward=True), min_size=1, max_size=4))
 def test_carrying_arms_support_detection_after_carry_frames(
-    state: ControllerState, data: st.DataObject
+    state: ControllerState, pulls: list[Observation], pushes: list[Observation]
 ) -> None:
+    """A few drawn loads, cycled over the carry and the debounce (25 draws each would make
+    hypothesis reject most examples in the pose strategy's filter)."""
     state = state._replace(carried_count=0, support_count=0)
     armed = []
-    for _ in range(PARAMS.carry_frames):
-        state, cmd = step(state, data.draw(loads(upward=False)), PARAMS)
+    for i in range(PARAMS.carry_frames):
+        state, cmd = step(state, pulls[i % len(pulls)], PARAMS)
         armed.append(cmd.support_armed)
     assert armed == [False] * (PARAMS.carry_frames - 1) + [True]
-    for _ in range(PARAMS.support_debounce):
-        state, cmd = step(state, data.draw(loads(upward=True)), PARAMS)
+    for i in range(PARAMS.support_debounce):
+        state, cmd = step(state, pushes[i % len(pushes)], PARAMS)
     assert cmd.mode is Mode.RELEASE
 
 

@@ -19,7 +19,6 @@ from controller.experiments import (
     rotate_and_place,
 )
 from controller.experiments.outcome import Outcome
-from controller.experiments.rig import TUNED_PARAMS
 from controller.experiments.runner import Experiment, RunConfig, run_experiment
 
 EXPERIMENTS: dict[str, Experiment] = {
@@ -27,5 +26,5 @@ EXPERIMENTS: dict[str, Experiment] = {
     for module in (pick_and_place, rotate_and_place, handover, pinch_handover, add_weight)
 }
 
-__all__ = ["EXPERIMENTS", "TUNED_PARAMS", "Experiment", "Outcome", "RunConfig",
+__all__ = ["EXPERIMENTS", "Experiment", "Outcome", "RunConfig",
            "run_experiment"]

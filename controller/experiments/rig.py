@@ -45,12 +45,6 @@ STALE_AFTER_S = 2.0
 #: tripping the firmware's overload cut-off (the firmware default is 1000 mA).
 CURRENT_LIMIT_MA = round(STALL_CURRENT_MA)
 
-#: The controller settings of the experiments: the defaults (controller.params), with
-#: support detection armed only after 25 carried frames (0.5 s) so that a nudge during the
-#: lift never reads as a support.
-TUNED_PARAMS = ControllerParams(carry_frames=25)
-
-
 class GraspController(Protocol):
     """What an experiment needs of a grasp controller (the synergy loop or a baseline)."""
 

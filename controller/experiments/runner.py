@@ -22,7 +22,6 @@ from controller.experiments.measure import Recorder
 from controller.experiments.outcome import Outcome
 from controller.experiments.placement import BELOW_TOP_M, GraspPlacement, place, posture
 from controller.experiments.rig import (
-    TUNED_PARAMS,
     ControllerFactory,
     GraspController,
     VirtualRig,
@@ -73,7 +72,7 @@ class RunConfig:
     out_dir: Path | None = None
     port: str | None = None
     sensor_port: str | None = None
-    params: ControllerParams = TUNED_PARAMS
+    params: ControllerParams = field(default_factory=ControllerParams)  # tuned defaults
     controller: ControllerFactory = synergy_factory
     seed: int = 0
     plot: bool = True
