@@ -273,8 +273,9 @@ def step(state: ControllerState, obs: Observation,
     state = _after_request(state, obs, params, grasp_type)
     n = len(active)
     fn = sum(readings[:n]) / n
+    load_n = math.hypot(*net)
     if params.force_model == "net_load":
-        ft = math.hypot(*net) / n
+        ft = load_n / n
     else:
         tx, ty, tz = map(sum, zip(*[tangential[i] for i in active], strict=True))
         ft = math.hypot(tx / n, ty / n, tz / n)
@@ -284,7 +285,7 @@ def step(state: ControllerState, obs: Observation,
     f_max = f_min + params.band_n
 
     angle = _angle(net, params.gravity_world)
-    strong = math.hypot(*net) >= params.support_min_n
+    strong = load_n >= params.support_min_n
     mode, count, carried = state.mode, state.support_count, state.carried_count
     armed = carried >= params.carry_frames
     if mode is _GRASP:
