@@ -322,6 +322,25 @@ def test_unknown_catalog_object_is_named_in_the_error() -> None:
         World("piano")
 
 
+def test_a_flange_ramp_moves_the_flange_at_constant_speed_and_turns_it_by_slerp() -> None:
+    world = World("cotton_ball")
+    start = world.flange_target()
+    goal_pos = start.pos + np.array([0.02, 0.0, -0.01])
+    goal_quat = _quat(TOP_GRASP)
+    world.set_flange_pose(goal_pos, goal_quat, ramp_s=0.1)
+    world.step(_steps(0.05))
+    half = world.flange_target()
+    np.testing.assert_allclose(half.pos, (start.pos + goal_pos) / 2, atol=1e-12)
+    angle = 2 * math.acos(min(1.0, abs(float(np.dot(start.quat, goal_quat)))))
+    assert 2 * math.acos(min(1.0, abs(float(np.dot(half.quat, goal_quat))))) == pytest.approx(
+        angle / 2, abs=1e-9)
+    world.step(_steps(0.1))
+    np.testing.assert_allclose(world.flange_target().pos, goal_pos, atol=1e-12)
+    np.testing.assert_allclose(world.flange_target().quat, goal_quat, atol=1e-12)
+    with pytest.raises(WorldError, match="ramp_s"):
+        world.set_flange_pose(goal_pos, goal_quat, ramp_s=math.nan)
+
+
 def test_a_target_ramp_moves_the_setpoint_linearly_over_its_time() -> None:
     world = World("cotton_ball")
     goal = np.array([0.0, 0.0, 0.0, 0.5, 0.4, 1.0, 1.0, 1.0])

@@ -3,7 +3,8 @@
 
 An :class:`Arm` is a frame callback of a :class:`~rh8d.virtual.simulation.Simulation`: at
 the start of every sensor frame it commands the world's flange to where the current motion
-says it should be at that simulated time. Motions run one after another: ``move`` (min-jerk
+says it should be at the frame's end, ramped over the frame (a jump per frame would shake
+the hand). Motions run one after another: ``move`` (min-jerk
 interpolation of position and slerp of orientation, so speeds and accelerations start and
 end at zero, like a real arm's planned trajectory), ``hold``, and ``lower_until`` (down at a
 constant speed until a predicate holds, e.g. the controller reports RELEASE because the
@@ -25,30 +26,13 @@ import mujoco
 import numpy as np
 
 from rh8d.virtual.simulation import Simulation
-from rh8d.virtual.world import FloatArray, Pose, Vec
+from rh8d.virtual.world import FloatArray, Pose, Vec, slerp
 
 
 def min_jerk(s: float) -> float:
     """The min-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] (clamped outside)."""
     s = min(max(s, 0.0), 1.0)
     return min(s * s * s * (10.0 + s * (-15.0 + 6.0 * s)), 1.0)  # no rounding past the end
-
-
-def slerp(q0: FloatArray, q1: FloatArray, s: float) -> FloatArray:
-    """Spherical interpolation between unit quaternions (w, x, y, z), the short way round."""
-    out = np.zeros(4)
-    q1 = q1 if float(np.dot(q0, q1)) >= 0.0 else -q1
-    dq = np.zeros(4)
-    mujoco.mju_negQuat(dq, q0)
-    rel = np.zeros(4)
-    mujoco.mju_mulQuat(rel, dq, q1)
-    axis_angle = np.zeros(3)
-    mujoco.mju_quat2Vel(axis_angle, rel, 1.0)
-    step = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(step, axis_angle / (np.linalg.norm(axis_angle) or 1.0),
-                              s * float(np.linalg.norm(axis_angle)))
-    mujoco.mju_mulQuat(out, q0, step)
-    return out
 
 
 def quat_from_matrix(rotation: FloatArray) -> FloatArray:
@@ -194,26 +178,28 @@ class Arm:
                 self._start = self._sim.world.flange_target()
                 self._t0 = t_s
             motion = self._active
-        elapsed = t_s - self._t0
         world = self._sim.world
+        period = self._sim.board.period_s
+        elapsed = t_s - self._t0
+        ahead = elapsed + period  # where the motion is at the end of this frame
         if isinstance(motion, _Move):
-            s = min_jerk(elapsed / motion.duration_s)
+            s = min_jerk(ahead / motion.duration_s)
             pos = self._start.pos + s * (motion.target.pos - self._start.pos)
-            world.set_flange_pose(pos, slerp(self._start.quat, motion.target.quat, s))
-            finished = elapsed >= motion.duration_s
+            world.set_flange_pose(pos, slerp(self._start.quat, motion.target.quat, s), period)
+            finished = ahead >= motion.duration_s
         elif isinstance(motion, _Turn):
-            pose = _turned(self._start, motion, min_jerk(elapsed / motion.duration_s))
-            world.set_flange_pose(pose.pos, pose.quat)
-            finished = elapsed >= motion.duration_s
+            pose = _turned(self._start, motion, min_jerk(ahead / motion.duration_s))
+            world.set_flange_pose(pose.pos, pose.quat, period)
+            finished = ahead >= motion.duration_s
         else:
-            depth = min(motion.speed_m_s * elapsed, motion.max_depth_m)
+            depth = min(motion.speed_m_s * ahead, motion.max_depth_m)
             hit = motion.done()
             if not hit:
                 world.set_flange_pose(self._start.pos - np.array([0.0, 0.0, depth]),
-                                      self._start.quat)
+                                      self._start.quat, period)
             self.stopped_by_predicate = hit
             finished = hit or depth >= motion.max_depth_m
-            if finished:  # stop where the hand is, not where it was told to go
+            if hit:  # stop where the hand is, not where it was told to go
                 world.set_flange_pose(world.flange_target().pos, self._start.quat)
         if finished:
             with self._lock:

@@ -68,6 +68,9 @@ DEFAULT_FLANGE_POS = (0.0, -0.25, 0.35)
 DEFAULT_FLANGE_QUAT = (1.0, 0.0, 0.0, 0.0)
 #: World-from-base rotation of a top grasp: fingers along world +x, palm facing down.
 TOP_GRASP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+#: World-from-base rotation of a side grasp: fingers along world +x, palm facing +y, the
+#: finger row upright with the index on top (the top grasp turned 90 degrees about x).
+SIDE_GRASP = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
 #: Scripted tripod postures (q8, radians) for a 6 cm object such as the bottle: open; the
 #: pads of thumb, index and middle just spanning it (a loose grasp that only touches); a
 #: firm squeeze.
@@ -130,6 +133,23 @@ def quat_from_rpy(rpy: Sequence[float]) -> FloatArray:
     tmp = np.zeros(4)
     mujoco.mju_mulQuat(tmp, qz, qy)
     mujoco.mju_mulQuat(out, tmp, qx)
+    return out
+
+
+def slerp(q0: FloatArray, q1: FloatArray, s: float) -> FloatArray:
+    """Spherical interpolation between unit quaternions (w, x, y, z), the short way round."""
+    out = np.zeros(4)
+    q1 = q1 if float(np.dot(q0, q1)) >= 0.0 else -q1
+    dq = np.zeros(4)
+    mujoco.mju_negQuat(dq, q0)
+    rel = np.zeros(4)
+    mujoco.mju_mulQuat(rel, dq, q1)
+    axis_angle = np.zeros(3)
+    mujoco.mju_quat2Vel(axis_angle, rel, 1.0)
+    step = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(step, axis_angle / (np.linalg.norm(axis_angle) or 1.0),
+                              s * float(np.linalg.norm(axis_angle)))
+    mujoco.mju_mulQuat(out, q0, step)
     return out
 
 
@@ -403,6 +423,7 @@ class World:
         self._push = np.zeros(3)
         self._hold: tuple[FloatArray, float] | None = None
         self._ramp: tuple[FloatArray, int] | None = None  # the targets per step, steps done
+        self._flange_ramp: tuple[FloatArray, FloatArray, int] | None = None  # pos, quat, done
         self._mass_added = False  # add_mass changed the model: a reset rebuilds it
         mujoco.mj_forward(m, self.data)
 
@@ -471,9 +492,11 @@ class World:
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` steps of ``TIMESTEP_S``."""
         done = 0
-        while done < n and (self._hold is not None or self._ramp is not None):
+        while done < n and (self._hold is not None or self._ramp is not None
+                            or self._flange_ramp is not None):
             self._apply_person_force()  # per step from Python only while something changes
             self._advance_ramp()
+            self._advance_flange_ramp()
             mujoco.mj_step(self.model, self.data)
             done += 1
         if done < n:
@@ -547,11 +570,39 @@ class World:
 
     # -- the arm flange and the hand's pose -------------------------------------------------
 
-    def set_flange_pose(self, pos: Vec,
-                        quat: Vec) -> None:
-        """Command the arm flange (the hand's base) to a world pose; the hand follows."""
-        self.data.mocap_pos[self._mocap] = _as_array(pos, (3,), "flange position")
-        self.data.mocap_quat[self._mocap] = _unit_quat(quat)
+    def set_flange_pose(self, pos: Vec, quat: Vec, ramp_s: float = 0.0) -> None:
+        """Command the arm flange (the hand's base) to a world pose; the hand follows.
+
+        With ``ramp_s`` the flange moves there at constant speed (position linear, rotation
+        slerped) over that much of the coming stepping, the way a robot arm's controller
+        interpolates between its waypoints; a new call starts from wherever it is. Without a
+        ramp the flange jumps, and the weld yanks the hand after it within a few steps: a
+        1 mm jump every 20 ms frame shakes a held object at about 3 g.
+        """
+        target = _as_array(pos, (3,), "flange position")
+        turn = _unit_quat(quat)
+        if not (math.isfinite(ramp_s) and ramp_s >= 0):
+            raise WorldError(f"ramp_s must be a finite time >= 0, got {ramp_s}")
+        steps = round(ramp_s / TIMESTEP_S)
+        if steps <= 1:
+            self._flange_ramp = None
+            self.data.mocap_pos[self._mocap] = target
+            self.data.mocap_quat[self._mocap] = turn
+            return
+        start_pos = np.array(self.data.mocap_pos[self._mocap])
+        start_quat = np.array(self.data.mocap_quat[self._mocap])
+        fractions = np.arange(1, steps + 1) / steps
+        positions = start_pos + (target - start_pos) * fractions[:, None]
+        quats = np.array([slerp(start_quat, turn, float(f)) for f in fractions])
+        self._flange_ramp = (positions, quats, 0)
+
+    def _advance_flange_ramp(self) -> None:
+        if self._flange_ramp is None:
+            return
+        positions, quats, done = self._flange_ramp
+        self.data.mocap_pos[self._mocap] = positions[done]
+        self.data.mocap_quat[self._mocap] = quats[done]
+        self._flange_ramp = None if done + 1 >= len(positions) else (positions, quats, done + 1)
 
     def flange_target(self) -> Pose:
         """The commanded flange pose."""
