@@ -32,7 +32,7 @@ Per step, over the active fingers of the grasp type:
    hand with a person pushing a held bottle: pads' net vertical force +3.7 N to -2.5 N,
    tangential sum still downward).
    Support detection is armed only after the load has pulled along gravity (within
-   ``support_angle``, at least ``support_min``) for ``carry_frames`` consecutive frames in
+   ``support_angle``, at least ``carry_min``) for ``carry_frames`` consecutive frames in
    GRASP: an object still resting on the table, or nudged while the fingers close on it,
    is never mistaken for one being set down.
 
@@ -291,7 +291,8 @@ def step(state: ControllerState, obs: Observation,
     if mode is _GRASP:
         if not armed:
             count = 0
-            carried = carried + 1 if strong and angle < params.support_angle_rad else 0
+            carrying = load_n >= params.carry_min_n and angle < params.support_angle_rad
+            carried = carried + 1 if carrying else 0
             armed = carried >= params.carry_frames
         elif strong and angle > params.support_angle_rad:
             count += 1

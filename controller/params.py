@@ -62,7 +62,12 @@ class ControllerParams(BaseModel):
         default=math.pi / 2, gt=0.0, lt=math.pi,
         description="net pad load further than this from gravity is a support, rad")
     support_min_n: float = Field(
-        default=0.3, ge=0.0, description="least net pad load of a support push or a carry, N")
+        default=0.3, ge=0.0, description="least net pad load of a support push, N")
+    carry_min_n: float = Field(
+        default=0.05, ge=0.0,
+        description="least net pad load along gravity that counts as carrying the object, N "
+        "(a 5 g weight; ten times the summed noise of three virtual pads, so a 28 g foam "
+        "brick is felt)")
     support_debounce: int = Field(
         default=5, ge=1, description="consecutive support frames before RELEASE, count")
     force_model: Literal["net_load", "pad_shear"] = Field(

@@ -453,3 +453,18 @@ def test_a_squeeze_alone_never_raises_the_threshold(
     _, tight = step(state, squeezed, PARAMS)
     assert tight.f_min_n == pytest.approx(plain.f_min_n, abs=1e-9)
     assert tight.net_force_world_n == pytest.approx(plain.net_force_world_n, abs=1e-9)
+
+
+@pytest.mark.parametrize(("weight_n", "arms"), [(0.27, True), (0.03, False)])
+def test_a_light_object_arms_support_detection_above_the_carry_minimum(
+    weight_n: float, arms: bool
+) -> None:
+    """A 28 g foam brick (0.27 N, under support_min_n) is felt as carried; noise is not."""
+    assert PARAMS.carry_min_n < 0.27 < PARAMS.support_min_n
+    tangential = np.zeros((5, 3))
+    tangential[:3, 2] = -weight_n / 3  # pads = hand = world: the load straight down
+    obs = Observation(np.zeros(5), tangential, np.stack([np.eye(3)] * 5), np.eye(3), 0.02)
+    state = ControllerState(Mode.GRASP, GraspType.TRIPOD, 0.05)
+    for _ in range(PARAMS.carry_frames):
+        state, cmd = step(state, obs, PARAMS)
+    assert cmd.support_armed is arms
