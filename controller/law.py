@@ -19,7 +19,9 @@ Per step, over the active fingers of the grasp type:
 4. GRASP: ``g -= K*(f_min - fn_hat)`` below the band, ``g += K*(fn_hat - f_max)`` above
    it, unchanged inside it.
 5. RELEASE: ``g += K_release*max(fn_hat, 0)`` (never closes).
-6. ``g`` is clamped to the size limits; it starts at the maximum.
+6. A step changes ``g`` by at most ``max_step`` (the fingers' speed: a force spike at first
+   contact must not slam them shut); ``g`` is clamped to the size limits and starts at the
+   maximum.
 7. Support: the pad forces, rotated to the world frame and summed, point more than
    ``support_angle`` away from gravity with at least ``support_min`` newtons for
    ``support_debounce`` consecutive frames: GRASP becomes RELEASE. The sum is of the whole
@@ -301,14 +303,15 @@ def step(state: ControllerState, obs: Observation,
         else:
             count = 0
 
-    size = state.grasp_size_m
+    change = 0.0
     if mode is _GRASP:
         if fn_hat < f_min:
-            size -= params.k_grasp_m_per_n * (f_min - fn_hat)
+            change = -params.k_grasp_m_per_n * (f_min - fn_hat)
         elif fn_hat > f_max:
-            size += params.k_grasp_m_per_n * (fn_hat - f_max)
+            change = params.k_grasp_m_per_n * (fn_hat - f_max)
     elif mode is _RELEASE:
-        size += params.k_release_m_per_n * max(fn_hat, 0.0)
+        change = params.k_release_m_per_n * max(fn_hat, 0.0)
+    size = state.grasp_size_m + min(max(change, -params.max_step_m), params.max_step_m)
     low, high = params.size_range_m
     size = min(max(size, low), high)
     if mode is _RELEASE and size >= high:

@@ -11,9 +11,11 @@ contact without reversals. The loop closes through the object, so ``k_grasp_m_pe
 times the contact stiffness (newtons of normal force per metre of grasp size) must stay
 below about 1, or the grasp oscillates. The band w = 1.0 N and the support thresholds
 (0.3 N for 5 frames) were tuned with the paper's experiments on the virtual hand: a
-wider band keeps the grasp still while the arm accelerates. The experiments also arm
-support detection only after 25 carried frames (0.5 s at 50 Hz) so that a nudge during
-the lift does not read as a support; the default stays at 5.
+wider band keeps the grasp still while the arm accelerates. Support detection is armed
+only after 25 carried frames (0.5 s at 50 Hz), so that a nudge during the lift does not
+read as a support. A step of the grasp size is at most 1 mm (50 mm/s at 50 Hz, about the
+fingers' speed): without the limit the force spike of a first contact (4-5 N for a frame
+or two) asked for 8 mm a frame, and the fingers slammed shut on the bottle at 13-20 N.
 """
 
 from __future__ import annotations
@@ -50,6 +52,9 @@ class ControllerParams(BaseModel):
     k_release_m_per_n: float = Field(
         default=0.001, gt=0.0,
         description="K_release: opening per newton of normal force per control step, m/N")
+    max_step_m: float = Field(
+        default=0.001, gt=0.0,
+        description="largest change of the grasp size in one control step, m")
     alpha_tangential: float = Field(
         default=0.7, gt=0.0, le=1.0,
         description="a_t: low-pass weight of a new tangential reading, dimensionless")

@@ -91,6 +91,11 @@ def _clamp(size: float) -> float:
     return min(max(size, LOW), HIGH)
 
 
+def _moved(size: float, change: float) -> float:
+    """``size`` after a step of ``change``: at most ``max_step_m`` either way, then clamped."""
+    return _clamp(size + min(max(change, -PARAMS.max_step_m), PARAMS.max_step_m))
+
+
 @settings(deadline=None)
 @given(states(Mode.GRASP), observations())
 def test_grasp_moves_the_size_by_the_stated_amount(
@@ -101,10 +106,10 @@ def test_grasp_moves_the_size_by_the_stated_amount(
     assert (cmd.normal_hat_n, cmd.tangential_hat_n) == pytest.approx((fn_hat, ft_hat), abs=1e-12)
     assert cmd.mode is Mode.GRASP and cmd.hold is None
     if fn_hat < f_min:
-        expected = _clamp(state.grasp_size_m - PARAMS.k_grasp_m_per_n * (f_min - fn_hat))
+        expected = _moved(state.grasp_size_m, -PARAMS.k_grasp_m_per_n * (f_min - fn_hat))
         assert cmd.grasp_size_m <= state.grasp_size_m
     elif fn_hat > f_max:
-        expected = _clamp(state.grasp_size_m + PARAMS.k_grasp_m_per_n * (fn_hat - f_max))
+        expected = _moved(state.grasp_size_m, PARAMS.k_grasp_m_per_n * (fn_hat - f_max))
         assert cmd.grasp_size_m >= state.grasp_size_m
     else:
         expected = state.grasp_size_m
@@ -137,9 +142,9 @@ def test_the_band_edges_decide_the_update(
     # the values the law itself reports, so the check is exact.
     fn_hat, f_min, f_max = cmd.normal_hat_n, cmd.f_min_n, cmd.f_max_n
     if fn_hat < f_min:
-        expected = _clamp(state.grasp_size_m - PARAMS.k_grasp_m_per_n * (f_min - fn_hat))
+        expected = _moved(state.grasp_size_m, -PARAMS.k_grasp_m_per_n * (f_min - fn_hat))
     elif fn_hat > f_max:
-        expected = _clamp(state.grasp_size_m + PARAMS.k_grasp_m_per_n * (fn_hat - f_max))
+        expected = _moved(state.grasp_size_m, PARAMS.k_grasp_m_per_n * (fn_hat - f_max))
     else:
         expected = state.grasp_size_m
         assert cmd.grasp_size_m == state.grasp_size_m  # exactly: the deadband
@@ -159,6 +164,16 @@ def test_the_size_never_leaves_its_limits(
         assert cmd.grasp_size_m == state.grasp_size_m
 
 
+@settings(max_examples=50, deadline=None)
+@given(states(), observations())
+def test_no_step_moves_the_size_further_than_max_step(
+    state: ControllerState, obs: Observation
+) -> None:
+    """Whatever the forces, the fingers are never asked to jump (no request pending)."""
+    _, cmd = step(state, obs, PARAMS)
+    assert abs(cmd.grasp_size_m - state.grasp_size_m) <= PARAMS.max_step_m + 1e-15
+
+
 @settings(max_examples=30, deadline=None)
 @given(states(Mode.RELEASE), st.lists(observations(), min_size=1, max_size=20))
 def test_release_never_decreases_the_size(
@@ -172,7 +187,7 @@ def test_release_never_decreases_the_size(
         fn_hat = _filtered(before, obs)[0]
         assert cmd.normal_hat_n == pytest.approx(fn_hat, abs=1e-12)
         opening = PARAMS.k_release_m_per_n * max(fn_hat, 0.0)
-        assert cmd.grasp_size_m == pytest.approx(_clamp(before.grasp_size_m + opening), abs=1e-12)
+        assert cmd.grasp_size_m == pytest.approx(_moved(before.grasp_size_m, opening), abs=1e-12)
         if cmd.mode is Mode.OPEN:
             assert cmd.grasp_size_m == HIGH
             break
@@ -366,17 +381,20 @@ def test_requests_drive_the_documented_transitions() -> None:
     assert (cmd.mode, cmd.grasp_size_m) == (Mode.OPEN, HIGH)
 
 
-def test_release_opens_fully_and_then_reports_open() -> None:
-    squeeze = Observation(np.full(5, 10.0), np.zeros((5, 3)), np.stack([np.eye(3)] * 5),
+@pytest.mark.parametrize("squeeze_n", [0.8, 10.0])
+def test_release_opens_fully_and_then_reports_open(squeeze_n: float) -> None:
+    """In proportion to the squeeze (0.8 mm a step at 0.8 N), at most max_step a step."""
+    squeeze = Observation(np.full(5, squeeze_n), np.zeros((5, 3)), np.stack([np.eye(3)] * 5),
                           np.eye(3), 0.02)
-    state = ControllerState(Mode.RELEASE, GraspType.TRIPOD, LOW, 10.0)
+    state = ControllerState(Mode.RELEASE, GraspType.TRIPOD, LOW, squeeze_n)
     sizes = [state.grasp_size_m]
     while state.mode is Mode.RELEASE:
         state, cmd = step(state, squeeze, PARAMS)
         sizes.append(cmd.grasp_size_m)
     assert (cmd.mode, cmd.grasp_size_m) == (Mode.OPEN, HIGH)
-    assert np.diff(sizes)[:-1] == pytest.approx(PARAMS.k_release_m_per_n * 10.0)
-    assert abs(len(sizes) - 1 - (HIGH - LOW) / (PARAMS.k_release_m_per_n * 10.0)) <= 1
+    rate = min(PARAMS.k_release_m_per_n * squeeze_n, PARAMS.max_step_m)
+    assert np.diff(sizes)[:-1] == pytest.approx(rate)
+    assert abs(len(sizes) - 1 - (HIGH - LOW) / rate) <= 1
 
 
 @settings(max_examples=30, deadline=None)
