@@ -4,24 +4,30 @@
 Every grasp type is a smooth one-parameter family: a closure ``c`` runs from 0 (hand open,
 widest thumb-index opening) to the point where the thumb and index pads come closest.
 Flexion actuators are given as fractions of their range (thumb flexion 0..0.8 rad, finger
-flexion 0..1.57 rad); thumb adduction in radians (+0.785 = full opposition).
+flexion 0..1.57 rad) unless given in radians; thumb adduction in radians (+0.785 = full
+opposition).
 
 Rules (nominal family, before variation):
 
 - **tripod** (thumb, index, middle), in three phases of ``c`` (piecewise linear, knots at
-  1/3 and 2/3): with the thumb fully opposed (adduction 0.785) the index closes to 0.34
-  of range; then the thumb swings toward the index (adduction 0.785 -> 0.485) while the
-  index closes to 0.40; last the thumb flexes 0 -> 0.36 of range and the index closes to
-  0.52. Closing the index first and flexing the thumb last makes the thumb pad face the
-  index pad: at 40-60 mm their normals are about 40 degrees from anti-parallel (a
-  straight-line closure: 51-53) and each normal stays within about 40 degrees of the line
-  between the pads. The middle finger closes with the index (index angle + 0.05 rad) so
-  its pad sits beside the index pad.
+  1/3 and 2/3; angles in radians): with the thumb fully opposed (adduction 0.785) it flexes
+  0 -> 0.25 while the index closes to 0.1; then only the index closes, to 0.8 (about
+  100 mm down to 30 mm); last the thumb swings toward the index (adduction 0.785 -> 0.59)
+  and flexes to 0.30. Flexed by 0.25, the thumb pad sits along the finger row between the
+  index and middle pads (50-70 % of the way from the middle's to the index's), so the
+  three pads' squeeze balances without turning the object about the grasp axis (with the
+  thumb unflexed its pad sat 30 mm beyond the index, and a held box pivoted out). The
+  middle finger's flexion puts its pad level with the index pad, the same distance from
+  the thumb across the finger row (solved by forward kinematics), so a flat face meets
+  both at once, and a cylinder centred between them too. The price is facing: at 40-70 mm
+  the thumb and index pad normals are 52-56 degrees from anti-parallel (a straight-line
+  closure: 51-60).
 - **pinch** (thumb, index): the thumb comes further toward the index tip, adduction
   0.785 -> 0.485; thumb 0 -> 0.4 and index 0 -> 0.6 of range; middle, ring and little
   stay open (0.05 rad, relaxed).
-- **lateral tripod** (thumb, index, middle): the tripod's phases and index and thumb
-  flexion, but the thumb swings toward the side of the index (adduction
+- **lateral tripod** (thumb, index, middle), in three phases like the tripod: the index
+  closes first to 0.34 of range, then to 0.40, last to 0.52 while the thumb flexes
+  0 -> 0.36 of range; the thumb swings toward the side of the index (adduction
   0.785 -> 0.70 -> 0.35); the middle finger curls deeper than the index
   (index angle + 0.35 c rad) and props the object from the side.
 
@@ -48,7 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rh8d.description import ACTUATOR_RANGES, POSTURE_ACTUATORS, Side
-from synergy.kinematics import grasp_size
+from synergy.kinematics import fingertip_frames, grasp_size
 
 FloatArray = NDArray[np.float64]
 
@@ -68,14 +74,13 @@ _RING_SHARE = 0.3
 _KNOTS = np.array([0.0, 1 / 3, 2 / 3, 1.0])
 
 
-def _tripods(
-    c: FloatArray, e: FloatArray, adduction: list[float], middle_lead: float | FloatArray
-) -> FloatArray:
-    """Both tripods: index first, thumb flexion last; ``middle_lead`` is middle - index (rad)."""
+def _lateral_tripod(c: FloatArray, e: FloatArray) -> FloatArray:
+    """Index first, the thumb swings to the index's side and flexes last; the middle curls
+    0.35 c rad deeper than the index."""
     index = np.interp(c, _KNOTS, [0.0, 0.34, 0.40, 0.52]) * (1 + e[:, _INDEX_CLOSURE]) * _FINGER_MAX
-    middle = index + middle_lead + e[:, _MIDDLE]
+    middle = index + 0.35 * c + e[:, _MIDDLE]
     return np.stack([
-        np.interp(c, _KNOTS, adduction) + e[:, _THUMB_ADDUCTION],
+        np.interp(c, _KNOTS, [0.785, 0.70, 0.35, 0.35]) + e[:, _THUMB_ADDUCTION],
         np.interp(c, _KNOTS, [0.0, 0.0, 0.0, 0.36]) * (1 + e[:, _THUMB_CLOSURE]) * _THUMB_MAX,
         index,
         middle,
@@ -84,7 +89,35 @@ def _tripods(
 
 
 def _tripod(c: FloatArray, e: FloatArray) -> FloatArray:
-    return _tripods(c, e, [0.785, 0.785, 0.485, 0.485], 0.05)
+    """The thumb flexes first, to sit between index and middle; the middle stays level."""
+    adduction = np.interp(c, _KNOTS, [0.785, 0.785, 0.785, 0.59]) + e[:, _THUMB_ADDUCTION]
+    thumb = np.interp(c, _KNOTS, [0.0, 0.25, 0.25, 0.30]) * (1 + e[:, _THUMB_CLOSURE])
+    index = np.interp(c, _KNOTS, [0.0, 0.10, 0.80, 0.80]) * (1 + e[:, _INDEX_CLOSURE])
+    middle = level_middle(adduction, thumb, index) + e[:, _MIDDLE]
+    return np.stack([adduction, thumb, index, middle, _RING_SHARE * middle + e[:, _RING]],
+                    axis=-1)
+
+
+def level_middle(thumb_adduction: FloatArray, thumb_flexion: FloatArray,
+                 index_flexion: FloatArray, side: Side = "right") -> FloatArray:
+    """The middle flexion (rad) whose pad is level with the index pad: the same distance
+    from the thumb along the thumb-index line with its finger-row part (palm z) taken out,
+    so that a flat face across the row meets both pads. Bisection on forward kinematics to
+    0.01 mrad; over the grasps' range the pad moves toward the thumb as the middle flexes."""
+    lo = np.zeros_like(index_flexion)
+    hi = np.full_like(index_flexion, _FINGER_MAX)
+    zero = np.zeros_like(index_flexion)
+    for _ in range(18):
+        mid = (lo + hi) / 2
+        q = np.stack([zero, zero, zero, thumb_adduction, thumb_flexion, index_flexion, mid,
+                      _RING_SHARE * mid], axis=-1)
+        pos, _ = fingertip_frames(q, side)
+        across = pos[:, 1] - pos[:, 0]
+        across[:, 2] = 0.0  # the face runs along the finger row
+        beyond = np.einsum("ni,ni->n", pos[:, 2] - pos[:, 1], across) > 0
+        lo, hi = np.where(beyond, mid, lo), np.where(beyond, hi, mid)
+    level: FloatArray = (lo + hi) / 2
+    return level
 
 
 def _pinch(c: FloatArray, e: FloatArray) -> FloatArray:
@@ -95,10 +128,6 @@ def _pinch(c: FloatArray, e: FloatArray) -> FloatArray:
         0.05 + e[:, _MIDDLE],
         0.05 + e[:, _RING],
     ], axis=-1)
-
-
-def _lateral_tripod(c: FloatArray, e: FloatArray) -> FloatArray:
-    return _tripods(c, e, [0.785, 0.70, 0.35, 0.35], 0.35 * c)
 
 
 _FAMILIES: dict[str, Callable[[FloatArray, FloatArray], FloatArray]] = {

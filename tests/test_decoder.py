@@ -58,7 +58,21 @@ def test_shipped_tripods_keep_ring_little_back_and_the_thumb_facing_the_index(na
     assert np.all(ring <= 0.35 * middle + 0.03)  # the rule: 0.3 of the middle's angle
     _, rot = fingertip_frames(full_q(DECODER.decode_batch([name] * 7, np.linspace(0.04, 0.07, 7))))
     cos = np.einsum("ni,ni->n", rot[:, 0, :, 0], -rot[:, 1, :, 0])
-    assert np.all(np.degrees(np.arccos(cos)) < 52)  # the model before: 48-60 degrees
+    limit = {"tripod": 57, "lateral_tripod": 52}[name]  # the rules' limits (test_grasps)
+    assert np.all(np.degrees(np.arccos(cos)) < limit)
+
+
+def test_the_shipped_tripod_keeps_the_middle_level_and_the_thumb_between() -> None:
+    pos, _ = fingertip_frames(full_q(DECODER.decode_batch(["tripod"] * 11,
+                                                          np.linspace(0.04, 0.09, 11))))
+    across = pos[:, 1] - pos[:, 0]
+    across[:, 2] = 0.0
+    across /= np.linalg.norm(across, axis=1, keepdims=True)
+    gap = np.einsum("ni,ni->n", pos[:, 2] - pos[:, 1], across)
+    assert np.all(np.abs(gap) < 0.0015)  # the rule: level (the model within 1.5 mm)
+    row = pos[:, :3, 2]
+    share = (row[:, 0] - row[:, 2]) / (row[:, 1] - row[:, 2])
+    assert np.all((share > 0.35) & (share < 0.8))
 
 
 @pytest.mark.parametrize("name", GRASP_TYPES)

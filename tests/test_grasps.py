@@ -53,10 +53,29 @@ def test_sizes_cover_the_range_evenly(data: Data, name: str) -> None:
     assert counts.min() > 0.5 * counts.mean()
 
 
-def test_tripod_middle_closes_with_the_index(data: Data) -> None:
-    q, _ = rows(data, "tripod")
+def across_row_gap(pos: np.ndarray) -> np.ndarray:
+    """How far the middle pad is beyond the index pad from the thumb, across the row (m)."""
+    across = pos[:, 1] - pos[:, 0]
+    across[:, 2] = 0.0  # palm z runs along the finger row
+    across /= np.linalg.norm(across, axis=1, keepdims=True)
+    return np.einsum("ni,ni->n", pos[:, 2] - pos[:, 1], across)
+
+
+def test_tripod_middle_pad_is_level_with_the_index_pad(data: Data) -> None:
+    pos, _ = sweep("tripod", np.linspace(0.025, 0.11, 35))
+    assert np.all(np.abs(across_row_gap(pos)) < 1e-4)
+    q, _ = rows(data, "tripod")  # a person's variation on top: +-0.05 rad on the middle
     gap = q[:, J["middle_flexion"]] - q[:, J["index_flexion"]]
-    assert np.all(np.abs(gap) < 0.25) and abs(np.mean(gap) - 0.05) < 0.02
+    assert np.all(np.abs(gap) < 0.25)
+
+
+def test_tripod_thumb_pad_sits_between_index_and_middle_along_the_row() -> None:
+    pos, _ = sweep("tripod", np.linspace(0.04, 0.09, 11))
+    row = pos[:, :3, 2]  # palm z: thumb, index, middle
+    share = (row[:, 0] - row[:, 2]) / (row[:, 1] - row[:, 2])  # 0 at the middle, 1 at the index
+    assert np.all((share > 0.4) & (share < 0.75))
+    pos_lat, _ = sweep("lateral_tripod", np.linspace(0.04, 0.09, 11))
+    assert np.all(pos_lat[:, 0, 2] > pos_lat[:, 1, 2])  # the lateral thumb: beyond the index
 
 
 TRIPODS = ("tripod", "lateral_tripod")
@@ -86,11 +105,17 @@ def test_tripod_ring_and_little_pads_stay_away_from_the_object(name: str) -> Non
     assert np.all(reach[:, 3:].min(axis=1) > reach[:, 2] + 0.015)
 
 
+#: Largest angle (degrees) from anti-parallel between the thumb and index pad normals at
+#: 40-70 mm. A straight-line closure: 51-60. The tripod trades some facing (52-56) for a
+#: thumb between index and middle along the row; the lateral tripod faces better (34-49).
+FACING_LIMIT_DEG = {"tripod": 57, "lateral_tripod": 52}
+
+
 @pytest.mark.parametrize("name", TRIPODS)
 def test_tripod_thumb_pad_opposes_the_index_pad_at_mid_sizes(name: str) -> None:
     _, rot = sweep(name, np.linspace(0.04, 0.07, 13))
     cos = np.einsum("ni,ni->n", rot[:, 0, :, 0], -rot[:, 1, :, 0])
-    assert np.all(np.degrees(np.arccos(cos)) < 52)  # a straight-line closure: 51-60
+    assert np.all(np.degrees(np.arccos(cos)) < FACING_LIMIT_DEG[name])
 
 
 def test_pinch_keeps_middle_ring_and_little_open(data: Data) -> None:
