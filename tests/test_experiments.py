@@ -42,18 +42,16 @@ def _held_and_let_go_at_the_support(outcome: Outcome, lift_mm: float = 100.0) ->
 
 #: The issue's acceptance: the object moves less than this in the hand during transport, mm.
 SLIP_LIMIT_MM = 5.0
-#: Known failures on the synergy model of commit 6bda9cf (tripods close the index first),
-#: measured on the virtual hand: the bottle is held by thumb and middle only (the middle
-#: pad reaches the flat side 4 mm before the index) at 1-2 N and slides out on the lift;
-#: the cup is received, lifted and handed back, but its grasp settles 0.9 N above f_min
-#: (inside the 1.0 N band), so added coins never make it tighten. Strict: the tests report
-#: when the experiments pass again.
-TRIPOD_ON_NEW_POSTURES = pytest.mark.xfail(
-    strict=True, reason="tripod experiments fail on the synergy postures of commit 6bda9cf")
+#: A known failure, measured on the virtual hand: the cup is received, held and handed back
+#: (peak 1.4 N, crush limit 2.5 N), and the grasp tightens after the second and third lot
+#: of coins but not the first: the first lot (20 g) raises f_min from 0.12 to 0.25 N while
+#: the grip, which settled above f_min on closing, already presses 0.29 N. Lots of 50 g
+#: tighten every time (peak 2.09 N). Strict: the test reports when it passes.
+FIRST_LOT_WITHIN_MARGIN = pytest.mark.xfail(
+    strict=True, reason="the first 20 g of coins stay within the grip's margin: no tightening")
 
 
 @pytest.mark.slow
-@TRIPOD_ON_NEW_POSTURES
 def test_pick_and_place_holds_the_bottle_and_lets_go_on_the_table(tmp_path: Path) -> None:
     outcome = _run("pick_and_place", tmp_path)
     _held_and_let_go_at_the_support(outcome)
@@ -72,6 +70,23 @@ def test_pick_and_place_holds_the_bottle_and_lets_go_on_the_table(tmp_path: Path
 
 
 @pytest.mark.slow
+def test_rotate_and_place_lays_the_can_on_the_box_and_lets_go_there(tmp_path: Path) -> None:
+    outcome = _run("rotate_and_place", tmp_path)
+    _held_and_let_go_at_the_support(outcome)
+    assert math.isfinite(outcome.slip_mm) and outcome.slip_mm < SLIP_LIMIT_MM
+    assert outcome.details["support_felt"] == 1.0  # the controller felt the box, not a timer
+    assert outcome.success
+
+
+@pytest.mark.slow
+def test_handover_of_the_turned_can_lets_go_when_the_person_pushes(tmp_path: Path) -> None:
+    outcome = _run("handover", tmp_path)
+    _held_and_let_go_at_the_support(outcome)
+    assert math.isfinite(outcome.slip_mm) and outcome.slip_mm < SLIP_LIMIT_MM
+    assert outcome.success
+
+
+@pytest.mark.slow
 def test_pinch_handover_lets_go_only_when_the_person_pushes(tmp_path: Path) -> None:
     outcome = _run("pinch_handover", tmp_path)
     _held_and_let_go_at_the_support(outcome)
@@ -81,7 +96,7 @@ def test_pinch_handover_lets_go_only_when_the_person_pushes(tmp_path: Path) -> N
 
 
 @pytest.mark.slow
-@TRIPOD_ON_NEW_POSTURES
+@FIRST_LOT_WITHIN_MARGIN
 def test_add_weight_tightens_after_each_step_of_coins_without_crushing_the_cup(
         tmp_path: Path) -> None:
     outcome = _run("add_weight", tmp_path)
@@ -201,10 +216,10 @@ def test_arm_moves_the_flange_along_a_min_jerk_path_in_simulated_time() -> None:
         sim.run_until(arm.idle, 3.0)
         np.testing.assert_allclose(sim.world.flange_target().pos, start.pos + up)
         arm.turn_about(start.pos + up, (0, 0, 1), math.pi / 2, 0.5)
-        sim.run(0.26)  # 13 frames: the turn's first is at 0 s, its last at 0.24 s
+        sim.run(0.26)  # 13 frames, at 0 .. 0.24 s: each ramps to where the turn is at its end
         turned = sim.world.flange_target().quat
         assert 2 * math.acos(min(1.0, abs(float(np.dot(turned, start.quat))))) == \
-            pytest.approx(min_jerk(0.24 / 0.5) * math.pi / 2, abs=1e-6)
+            pytest.approx(min_jerk(0.26 / 0.5) * math.pi / 2, abs=1e-6)
 
 
 @pytest.mark.parametrize("name", ["bottle", "chips_can", "plastic_cup"])
@@ -216,10 +231,15 @@ def test_tripod_placement_leaves_the_open_thumb_just_clear_of_the_object(name: s
     clearance = world.finger_clearance(open_hand, placement.flange_pos, placement.flange_quat,
                                        "thumb")
     assert clearance == pytest.approx(THUMB_GAP_M, abs=3e-4)
-    # Closed to the object's width, the thumb and the index reach into it (they grip).
+    # Closed to 4 mm under the object's width, the fingers reach into it and the thumb
+    # stays where it was (it hardly moves while the tripod closes): together they reach at
+    # least 4 mm into it, so they grip it once the fingers have pushed it onto the thumb.
     width = posture(decoder, "tripod", 2 * objects.get(name).size[0] - 0.004)
-    for finger in ("thumb", "index"):
-        assert world.finger_clearance(width, placement.flange_pos, placement.flange_quat,
-                                      finger) < 0.0
+    reach = {finger: world.finger_clearance(width, placement.flange_pos,
+                                            placement.flange_quat, finger)
+             for finger in ("thumb", "index", "middle")}
+    assert reach["index"] < 0.0 and reach["middle"] < 0.0
+    assert reach["thumb"] < THUMB_GAP_M + 1e-3
+    assert reach["thumb"] + reach["index"] < -0.004
     with pytest.raises(WorldError, match="finger"):
         world.finger_clearance(open_hand, placement.flange_pos, placement.flange_quat, "toe")

@@ -8,9 +8,16 @@ from rh8d.virtual.world import BOX_CENTER, BOX_HALF_SIZE
 
 
 def script(run: Run) -> None:
-    """Pick, turn the can to lie horizontal, carry it over the box, lower onto it, let go."""
+    """Pick, turn the can to lie horizontal, carry it over the box, lower onto it, let go.
+
+    The tripod grasps the standing can from the side at its middle, so that lying down it
+    puts no torque on the fingers (gripped 2 cm under its top, the lying can weighed on the
+    pads 10 cm out and pivoted out of the hand in the turn); the turn about the grasp axis
+    (world x) brings the palm face down over the lying can, the fingers at its sides, so no
+    finger is under it when it meets the box.
+    """
     run.pick()
-    run.turn((0.0, 1.0, 0.0), math.pi / 2)
+    run.turn((1.0, 0.0, 0.0), -math.pi / 2)
     can = run.rig.sim.object_pose().pos
     lying_half_height = run.rig.world.spec.size[0]
     above_box = (BOX_CENTER[0] - can[0], BOX_CENTER[1] - can[1],
@@ -25,4 +32,5 @@ EXPERIMENT = Experiment(
     object="chips_can",
     grasp_type="tripod",
     script=script,
+    below_top_m={"chips_can": 0.125},
 )
