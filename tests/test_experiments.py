@@ -13,14 +13,20 @@ from hypothesis import strategies as st
 
 from controller.experiments import EXPERIMENTS, Outcome, RunConfig, run_experiment
 from controller.experiments.cli import main as cli_main
-from controller.experiments.placement import THUMB_GAP_M, place, posture
+from controller.experiments.placement import (
+    APPROACH_M,
+    RING_CLEARANCE_M,
+    THUMB_GAP_M,
+    place,
+    posture,
+)
 from controller.experiments.runner import Experiment, Run
 from controller.runlog import read_run
 from rh8d.virtual import objects
-from rh8d.virtual.arm import Arm, ArmError, min_jerk, rotate_about_world, slerp
+from rh8d.virtual.arm import Arm, ArmError, min_jerk, quat_from_matrix, rotate_about_world, slerp
 from rh8d.virtual.person import Person
 from rh8d.virtual.simulation import Simulation
-from rh8d.virtual.world import World, WorldError
+from rh8d.virtual.world import SIDE_GRASP, TOP_GRASP, World, WorldError
 from synergy import PostureDecoder
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -241,5 +247,20 @@ def test_tripod_placement_leaves_the_open_thumb_just_clear_of_the_object(name: s
     assert reach["index"] < 0.0 and reach["middle"] < 0.0
     assert reach["thumb"] < THUMB_GAP_M + 1e-3
     assert reach["thumb"] + reach["index"] < -0.004
+    for finger in ("ring", "little"):  # they carry no sensor: they must not touch it
+        assert world.finger_clearance(width, placement.flange_pos, placement.flange_quat,
+                                      finger) >= RING_CLEARANCE_M
     with pytest.raises(WorldError, match="finger"):
         world.finger_clearance(open_hand, placement.flange_pos, placement.flange_quat, "toe")
+
+
+@pytest.mark.parametrize(("name", "rotation"), [("chips_can", SIDE_GRASP),
+                                                ("plastic_cup", SIDE_GRASP),
+                                                ("bottle", TOP_GRASP)])
+def test_tripods_grasp_from_the_side_unless_the_object_would_meet_ring_and_little(
+        name: str, rotation: np.ndarray) -> None:
+    placement = place(World(objects.get(name)), PostureDecoder.load(), "tripod")
+    np.testing.assert_allclose(placement.flange_quat, quat_from_matrix(rotation), atol=1e-12)
+    # The approach comes from away from the palm: from the side, or from above.
+    back = placement.approach_pos - placement.flange_pos
+    np.testing.assert_allclose(back, APPROACH_M * rotation[:, 1], atol=1e-12)

@@ -7,7 +7,10 @@ fingers then close in a horizontal plane, so pads that keep closing on a standin
 slide across its side instead of pushing it down into the table (the table's reaction
 would read as load on the pads, and the controller would squeeze harder after it), and
 the object's weight runs along the row, where the tripod's thumb sits between index and
-middle. The pinch grasps from above (``TOP_GRASP``: palm facing down).
+middle. An object deep enough along the palm's normal to meet the ring or little finger
+from the side (the 9.5 cm deep bottle: 7-8 mm into them; their unsensed contacts made the
+grasp limit-cycle) is grasped from above (``TOP_GRASP``: palm facing down, the finger row
+along its depth), as is every pinch.
 
 The hand is placed so that, at the decoder's posture for the object's width, the pads'
 centroid (the thumb counted as often as the fingers it opposes) sits on the object's axis,
@@ -40,11 +43,13 @@ PREGRASP_MARGIN_M = 0.03
 THUMB_GAP_M = 0.001
 #: Distance of the approach from the grasp pose, back along the palm's normal, m.
 APPROACH_M = 0.08
-#: World-from-base rotation per grasp type.
-GRASP_ROTATIONS: dict[str, FloatArray] = {
-    "tripod": SIDE_GRASP,
-    "lateral_tripod": SIDE_GRASP,
-    "pinch": TOP_GRASP,
+#: Least clearance of the ring and little fingers off the object in a side grasp, m.
+RING_CLEARANCE_M = 0.002
+#: World-from-base rotations to try per grasp type, in order of preference.
+GRASP_ROTATIONS: dict[str, tuple[FloatArray, ...]] = {
+    "tripod": (SIDE_GRASP, TOP_GRASP),
+    "lateral_tripod": (SIDE_GRASP, TOP_GRASP),
+    "pinch": (TOP_GRASP,),
 }
 #: Pads whose centroid is put on the object's axis (0 thumb, 1 index, 2 middle).
 _CENTRED_PADS = {"tripod": (0, 0, 1, 2), "lateral_tripod": (0, 0, 1, 2), "pinch": (0, 1)}
@@ -77,11 +82,24 @@ def posture(decoder: PostureDecoder, grasp_type: str, size_m: float) -> FloatArr
 
 def place(world: World, decoder: PostureDecoder, grasp_type: str,
           below_top_m: float = BELOW_TOP_M) -> GraspPlacement:
-    """The grasp of ``world``'s object where it stands, ``below_top_m`` under its top."""
+    """The grasp of ``world``'s object where it stands, ``below_top_m`` under its top: the
+    first of the grasp type's rotations that keeps ring and little clear of the object."""
     if grasp_type not in GRASP_ROTATIONS:
         raise ValueError(f"unknown grasp type {grasp_type!r}; expected one of "
                          f"{sorted(GRASP_ROTATIONS)}")
-    rotation = GRASP_ROTATIONS[grasp_type]
+    *preferred, last = GRASP_ROTATIONS[grasp_type]
+    for rotation in preferred:
+        placement, contact = _place(world, decoder, grasp_type, below_top_m, rotation)
+        if min(world.finger_clearance(contact, placement.flange_pos, placement.flange_quat,
+                                      finger) for finger in ("ring", "little")) \
+                >= RING_CLEARANCE_M:
+            return placement
+    return _place(world, decoder, grasp_type, below_top_m, last)[0]
+
+
+def _place(world: World, decoder: PostureDecoder, grasp_type: str, below_top_m: float,
+           rotation: FloatArray) -> tuple[GraspPlacement, FloatArray]:
+    """The placement with one hand rotation, and the posture at the object's width."""
     obj = world.object_pose().pos
     top = obj[2] + world.spec.half_height
     centre = np.array([obj[0], obj[1], max(top - below_top_m, TABLE_TOP_Z + MIN_HEIGHT_M)])
@@ -96,4 +114,4 @@ def place(world: World, decoder: PostureDecoder, grasp_type: str,
     for _ in range(3 if grasp_type != "pinch" else 0):  # the pinch is already clear of it
         flange[0] += world.finger_clearance(open_hand, flange, quat, "thumb") - THUMB_GAP_M
     approach: FloatArray = flange + APPROACH_M * rotation[:, 1]  # base +y: away from the palm
-    return GraspPlacement(flange, quat, pregrasp, approach)
+    return GraspPlacement(flange, quat, pregrasp, approach), contact
