@@ -136,9 +136,10 @@ def quat_from_rpy(rpy: Sequence[float]) -> FloatArray:
     return out
 
 
-def slerp(q0: FloatArray, q1: FloatArray, s: float) -> FloatArray:
-    """Spherical interpolation between unit quaternions (w, x, y, z), the short way round."""
-    out = np.zeros(4)
+def slerp(q0: FloatArray, q1: FloatArray, s: float | FloatArray) -> FloatArray:
+    """Spherical interpolation between unit quaternions (w, x, y, z), the short way round:
+    (4,) for one fraction ``s``, (n, 4) for an array of them (one relative rotation, then
+    numpy: a flange ramp takes ten per frame)."""
     q1 = q1 if float(np.dot(q0, q1)) >= 0.0 else -q1
     dq = np.zeros(4)
     mujoco.mju_negQuat(dq, q0)
@@ -146,10 +147,14 @@ def slerp(q0: FloatArray, q1: FloatArray, s: float) -> FloatArray:
     mujoco.mju_mulQuat(rel, dq, q1)
     axis_angle = np.zeros(3)
     mujoco.mju_quat2Vel(axis_angle, rel, 1.0)
-    step = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(step, axis_angle / (np.linalg.norm(axis_angle) or 1.0),
-                              s * float(np.linalg.norm(axis_angle)))
-    mujoco.mju_mulQuat(out, q0, step)
+    angle = float(np.linalg.norm(axis_angle))
+    axis = axis_angle / (angle or 1.0)
+    half = 0.5 * angle * np.asarray(s, dtype=np.float64)[..., None]
+    step = np.concatenate([np.cos(half), np.sin(half) * axis], axis=-1)  # q0^-1 q(s)
+    w0, v0 = q0[0], q0[1:]
+    w1, v1 = step[..., :1], step[..., 1:]
+    out: FloatArray = np.concatenate(
+        [w0 * w1 - (v1 @ v0)[..., None], w0 * v1 + w1 * v0 + np.cross(v0, v1)], axis=-1)
     return out
 
 
@@ -593,7 +598,7 @@ class World:
         start_quat = np.array(self.data.mocap_quat[self._mocap])
         fractions = np.arange(1, steps + 1) / steps
         positions = start_pos + (target - start_pos) * fractions[:, None]
-        quats = np.array([slerp(start_quat, turn, float(f)) for f in fractions])
+        quats = slerp(start_quat, turn, fractions)
         self._flange_ramp = (positions, quats, 0)
 
     def _advance_flange_ramp(self) -> None:
