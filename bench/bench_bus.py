@@ -5,8 +5,9 @@ One cycle = one SYNC_READ of the 40-byte state block from address 30 for the eig
 (every register of it decoded) plus one SYNC_WRITE of goal position and speed (4 bytes from
 30). Each workload runs ``R`` times for about ``S`` seconds, the drivers taking turns run by run
 so that a change in the machine's load falls on all of them; the script prints cycles a
-second and CPU seconds a cycle (``time.process_time``: this process only, the emulator runs
-in its own) as the median and min..max over the runs, for ``rh8d.bus.Bus``, for
+second and CPU seconds a cycle (``time.process_time``: this process only; the emulator's, all
+its threads, from Linux's /proc, is printed after it) as the median and min..max over the
+runs, for ``rh8d.bus.Bus``, for
 ``rh8d.RH8D`` (the same packets plus the conversion to radians), and for ROBOTIS's
 ``dynamixel_sdk`` (GroupSyncRead / GroupSyncWrite), once against wire-accurate pacing at
 1 Mbps and once unpaced, then the ratios and the load average (1 min) before and after.
@@ -19,6 +20,7 @@ reference's CPU a cycle; unpaced, >= the reference's cycles a second at <= 1/2 i
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import statistics
@@ -41,8 +43,8 @@ RETURN_DELAY = Register("return_delay", 5, 1)
 
 
 @contextmanager
-def sim(paced: bool) -> Iterator[str]:
-    """``rh8d sim`` as its own process; yields its control port."""
+def sim(paced: bool) -> Iterator[tuple[str, int]]:
+    """``rh8d sim`` as its own process; yields its control port and process id."""
     args = [sys.executable, "-m", "controller.cli", "sim", "--no-sensors"]
     process = subprocess.Popen(args + ([] if paced else ["--no-pacing"]),
                                stdout=subprocess.PIPE, text=True)
@@ -51,7 +53,7 @@ def sim(paced: bool) -> Iterator[str]:
         line = process.stdout.readline()
         if not line.startswith("control: "):
             raise RuntimeError(f"rh8d sim did not start: {line!r}")
-        yield line.split()[1]
+        yield line.split()[1], process.pid
     finally:
         process.send_signal(signal.SIGTERM)
         process.wait(timeout=10)
@@ -66,15 +68,28 @@ def wire_limit_s(return_delay_s: float, baudrate: int = 1_000_000) -> float:
     return wire_bytes * 10 / baudrate + len(IDS) * return_delay_s
 
 
-def measure(cycle: Callable[[], None], seconds: float) -> tuple[float, float]:
-    """Cycles a second and CPU seconds a cycle of one run."""
+def process_cpu_s(pid: int) -> float:
+    """CPU seconds process ``pid`` has run so far, all its threads (Linux); NaN elsewhere."""
+    total = 0
+    try:
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/schedstat") as stat:
+                total += int(stat.read().split()[0])  # nanoseconds on a CPU
+    except (OSError, ValueError, IndexError):
+        return math.nan
+    return total * 1e-9
+
+
+def measure(cycle: Callable[[], None], seconds: float, sim_pid: int) -> tuple[float, ...]:
+    """Cycles a second, CPU seconds a cycle, and the emulator's CPU seconds a cycle, of one run."""
     n = 0
+    sim_cpu = process_cpu_s(sim_pid)
     wall, cpu = time.perf_counter(), time.process_time()
     while time.perf_counter() - wall < seconds:
         cycle()
         n += 1
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    return n / wall, cpu / n
+    return n / wall, cpu / n, (process_cpu_s(sim_pid) - sim_cpu) / n
 
 
 Driver = tuple[Callable[[], None], Callable[[], None], Callable[[], str]]
@@ -152,11 +167,11 @@ def main() -> None:
     args = parser.parse_args()
     drivers = {"rh8d.bus.Bus": ours_bus, "rh8d.RH8D": ours_hand, "dynamixel_sdk": reference}
     for paced in (True, False):
-        with sim(paced) as port:
+        with sim(paced) as (port, sim_pid):
             with Bus(port) as probe:
                 delay_s = 2e-6 * max(probe.read(id, RETURN_DELAY) for id in IDS)
             opened = {name: make(port) for name, make in drivers.items()}
-            results: dict[str, tuple[list[float], list[float]]] = {n: ([], []) for n in opened}
+            results: dict[str, tuple[list[float], ...]] = {n: ([], [], []) for n in opened}
             load = os.getloadavg()[0]
             try:
                 for cycle, _, _ in opened.values():
@@ -164,9 +179,9 @@ def main() -> None:
                         cycle()
                 for _ in range(args.runs):
                     for name, (cycle, _, _) in opened.items():
-                        rate, cpu = measure(cycle, args.seconds)
-                        results[name][0].append(rate)
-                        results[name][1].append(cpu)
+                        for column, value in zip(results[name], measure(cycle, args.seconds,
+                                                                        sim_pid), strict=True):
+                            column.append(value)
                 trouble = {name: report() for name, (_, _, report) in opened.items()}
             finally:
                 for _, close, _ in opened.values():
@@ -177,9 +192,10 @@ def main() -> None:
         if paced:
             limit = 1 / wire_limit_s(delay_s)
             print(f"  wire limit: {limit:.1f} cycles/s")
-        for name, (rates, cpus) in results.items():
+        for name, (rates, cpus, sim_cpus) in results.items():
             print(f"  {name:14s} {spread(rates, 1, '7.1f')} cycles/s   "
-                  f"{spread(cpus, 1e6, '7.1f')} us CPU/cycle   ({trouble[name]})")
+                  f"{spread(cpus, 1e6, '7.1f')} us CPU/cycle   ({trouble[name]}); "
+                  f"emulator {spread(sim_cpus, 1e6, '.0f')} us CPU/cycle")
         ours_rate = statistics.median(results["rh8d.bus.Bus"][0])
         ours_cpu = statistics.median(results["rh8d.bus.Bus"][1])
         ref_rate = statistics.median(results["dynamixel_sdk"][0])

@@ -18,7 +18,7 @@ from rh8d import protocol as p
 from rh8d.control_table import ACTUATOR_MODEL_NUMBER, MAIN_BOARD_MODEL_NUMBER
 from rh8d.errors import HardwareFault
 from rh8d.protocol import BROADCAST_ID, Decoder, Instruction, StatusError, StatusPacket
-from rh8d.virtual import Faults, VirtualHand
+from rh8d.virtual import Faults, VirtualHand, servo_bus
 from rh8d.virtual import hand as virtual_hand
 from rh8d.virtual.firmware import ACTUATOR_DEFAULTS, ActuatorFirmware
 from rh8d.virtual.plant import (
@@ -462,6 +462,35 @@ def test_paced_replies_take_at_least_the_wire_time() -> None:
             took.append(time.perf_counter() - start)
         assert min(took) >= 0.95 * wire_s
         link.serial.close()
+
+
+def test_no_paced_reply_arrives_before_the_wire_could_carry_it() -> None:
+    # A lower bound per reply, from before the request was written: the request's wire time,
+    # then for each reply so far its return delay (4 us) and 10 us a byte. Exact (no margin)
+    # and robust on a loaded machine, which only makes replies later; it fails if pacing is
+    # off or if any reply goes out before its own deadline (all at the first one's, say).
+    with VirtualHand(paced=True, sensors=False, external_clock=True) as hand:
+        link = Link(hand.control_port)
+        request = p.encode_sync_read(ACTUATOR_IDS, 30, 40)
+        size = 11 + 40
+        for _ in range(20):
+            start = time.perf_counter()
+            link.send(request)
+            got, arrived = 0, []  # when each reply was all in, as seen here (never early)
+            while got < 8 * size:
+                got += len(link.raw(link.serial.in_waiting or 1))
+                now = time.perf_counter()
+                arrived += [now] * (min(got // size, 8) - len(arrived))
+            earliest = [start + (len(request) + k * size) * 10e-6 + k * 4e-6 for k in range(1, 9)]
+            assert all(a >= bound for a, bound in zip(arrived, earliest, strict=True))
+        link.serial.close()
+
+
+def test_sleep_until_never_returns_before_its_deadline() -> None:
+    for wait_s in (0.0, 5e-6, 30e-6, 200e-6, 600e-6, 3e-3):
+        deadline = time.perf_counter() + wait_s
+        servo_bus.sleep_until(deadline)
+        assert time.perf_counter() >= deadline
 
 
 def test_paced_replies_wait_for_each_servos_return_delay() -> None:

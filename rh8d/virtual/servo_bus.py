@@ -14,9 +14,24 @@ Wire-accurate pacing (``paced=True``) models a half-duplex bus at ``baudrate`` w
 byte (8N1; 10 us a byte at 1 Mbps): a request occupies the wire for its length from when it
 arrived (or from when the wire fell free), each reply starts the device's return delay
 (register 5, 2 us units; default 4 us) after the wire falls free, and is written whole at the
-moment its last byte would have left the wire. Sleeping goes to a deadline with the thread's
-timer slack at 1 ns and a final spin of at most :data:`SPIN_S`. Unpaced, replies are written
-at once.
+moment its last byte would have left the wire. Unpaced, replies are written at once.
+
+What that timing models, and what it does not: every deadline is absolute, counted from when
+the request's last byte would have left the wire (the servo's clock starts there), so a late
+wake-up delays one write but never the replies after it. "Arrived" is when the thread had read
+the request, an upper bound on when the host wrote it, so no reply comes earlier than a real
+wire would carry it: at the earliest, one return delay plus 10 us a byte after the request's
+wire time. A reply is written in one piece at the moment its last byte is due, not byte by
+byte: behind an FTDI adapter a host gets bytes in USB transfers anyway, so only when a whole
+reply is in is modelled. No byte comes earlier than on a wire (on one, a reply's first bytes
+could be seen up to its length sooner); the adapter's own latency is not added.
+
+Waiting is tuned for wake-up latency, which is most of what the emulator adds to a cycle: a
+sleep of more than a couple of hundred microseconds lets an idle CPU drop into a deep state
+(measured on a 2-vCPU VM: a 200-500 us sleep wakes a median 40-50 us late, one in ten over
+65-135 us; a 50-150 us one about 6 us), so the thread sleeps in slices of at most
+:data:`SLICE_S` (its timer slack at 1 ns) and spins the last :data:`SPIN_S` before a deadline.
+The cost is a few more wake-ups per reply while paced; idle or unpaced, nothing changes.
 
 Fault injection (:class:`Faults`, changeable at run time): each reply byte is dropped with
 probability ``drop_rate`` or gets one bit flipped with ``bit_flip_rate``; every reply waits an
@@ -65,6 +80,11 @@ log = logging.getLogger(__name__)
 BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
 #: The longest busy-wait before a reply's deadline, after a sleep that ends this early.
 SPIN_S = 20e-6
+#: The longest sleep on the way to a deadline: short enough that the CPU stays in a shallow
+#: idle state, which it leaves in microseconds.
+SLICE_S = 150e-6
+#: Waits longer than this start with one plain sleep that ends half of it early (saving slices).
+_LONG_WAIT_S = 0.002
 _PACKET_OVERHEAD = 10  # header 4, id 1, length 2, instruction 1, CRC 2
 _POLL_S = 0.05  # how often an idle thread checks whether it should stop
 _PR_SET_TIMERSLACK = 29
@@ -112,11 +132,20 @@ def _precise_timers() -> None:
 
 
 def sleep_until(deadline: float) -> None:
-    """Sleep until ``time.perf_counter()`` reaches ``deadline``, spinning at most SPIN_S."""
-    remaining = deadline - time.perf_counter()
-    if remaining > SPIN_S:
-        time.sleep(remaining - SPIN_S)
-    while time.perf_counter() < deadline:
+    """Return once ``time.perf_counter()`` has reached ``deadline`` (never before it).
+
+    Sleeps of at most SLICE_S (after one plain sleep to ``_LONG_WAIT_S / 2`` before a far
+    deadline), then a spin of at most SPIN_S: a long sleep's wake-up can come over 100 us late.
+    """
+    clock = time.perf_counter
+    remaining = deadline - clock()
+    if remaining > _LONG_WAIT_S:
+        time.sleep(remaining - _LONG_WAIT_S / 2)
+        remaining = deadline - clock()
+    while remaining > SPIN_S:
+        time.sleep(min(remaining - SPIN_S, SLICE_S))
+        remaining = deadline - clock()
+    while clock() < deadline:
         pass
 
 
@@ -192,7 +221,7 @@ class ServoBus:
             data = self._endpoint.read(4096, timeout=_POLL_S)
             if not data:
                 continue
-            arrival = time.perf_counter()
+            arrival = time.perf_counter()  # after the read: no byte of it came later
             for event in decoder.feed(data):
                 try:
                     self._handle(event, arrival)
