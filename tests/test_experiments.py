@@ -255,12 +255,20 @@ def test_tripod_placement_leaves_the_open_thumb_just_clear_of_the_object(name: s
 
 
 @pytest.mark.parametrize(("name", "rotation"), [("chips_can", SIDE_GRASP),
-                                                ("plastic_cup", SIDE_GRASP),
-                                                ("bottle", TOP_GRASP)])
-def test_tripods_grasp_from_the_side_unless_the_object_would_meet_ring_and_little(
+                                                ("bottle", TOP_GRASP),  # 9.5 cm deep
+                                                ("plastic_cup", TOP_GRASP)])  # 9 cm tall
+def test_tripods_grasp_from_the_side_unless_ring_and_little_would_meet_object_or_table(
         name: str, rotation: np.ndarray) -> None:
-    placement = place(World(objects.get(name)), PostureDecoder.load(), "tripod")
+    world = World(objects.get(name))
+    placement = place(world, PostureDecoder.load(), "tripod")
     np.testing.assert_allclose(placement.flange_quat, quat_from_matrix(rotation), atol=1e-12)
     # The approach comes from away from the palm: from the side, or from above.
     back = placement.approach_pos - placement.flange_pos
     np.testing.assert_allclose(back, APPROACH_M * rotation[:, 1], atol=1e-12)
+    held_up = World(objects.get("plastic_cup"))  # the cup a person holds up: from the side
+    held_up.reset(position=(0.0, 0.0, 0.045 + 0.1))
+    side = place(held_up, PostureDecoder.load(), "tripod")
+    np.testing.assert_allclose(side.flange_quat, quat_from_matrix(SIDE_GRASP), atol=1e-12)
+    with pytest.raises(WorldError, match="to must be"):
+        world.finger_clearance(np.zeros(8), placement.flange_pos, placement.flange_quat,
+                               "little", to="floor")

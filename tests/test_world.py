@@ -22,6 +22,8 @@ from rh8d.virtual.physics_plant import PhysicsPlant
 from rh8d.virtual.plant import ServoCommand
 from rh8d.virtual.simulation import Simulation, SimulationError
 from rh8d.virtual.world import (
+    BOX_CENTER,
+    BOX_HALF_SIZE,
     STALL_CURRENT_MA,
     TABLE_TOP_Z,
     TIMESTEP_S,
@@ -601,3 +603,12 @@ def test_simulation_reset_puts_the_servos_at_the_new_posture() -> None:
                 float(TRIPOD_CONTACT[i]))
         sim.run(0.1)
         np.testing.assert_allclose(sim.world.actuator_positions(), TRIPOD_CONTACT, atol=0.01)
+
+
+def test_support_gap_is_the_objects_height_over_the_table_or_the_box() -> None:
+    world = World("foam_brick")
+    assert world.support_gap() == pytest.approx(0.0, abs=1e-3)  # it stands on the table
+    world.reset(position=(0.0, 0.0, 0.025 + 0.07))
+    assert world.support_gap() == pytest.approx(0.07, abs=1e-6)
+    world.reset(position=(BOX_CENTER[0], BOX_CENTER[1], 2 * BOX_HALF_SIZE[2] + 0.025 + 0.03))
+    assert world.support_gap() == pytest.approx(0.03, abs=1e-6)  # over the box: its top

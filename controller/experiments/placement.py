@@ -9,8 +9,9 @@ would read as load on the pads, and the controller would squeeze harder after it
 the object's weight runs along the row, where the tripod's thumb sits between index and
 middle. An object deep enough along the palm's normal to meet the ring or little finger
 from the side (the 9.5 cm deep bottle: 7-8 mm into them; their unsensed contacts made the
-grasp limit-cycle) is grasped from above (``TOP_GRASP``: palm facing down, the finger row
-along its depth), as is every pinch.
+grasp limit-cycle), or too short for the upright row's lower fingers to clear the table
+(the apple, the tennis ball, the paper cup), is grasped from above (``TOP_GRASP``: palm
+facing down), as is every pinch.
 
 The hand is placed so that, at the decoder's posture for the object's width, the pads'
 centroid (the thumb counted as often as the fingers it opposes) sits on the object's axis,
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rh8d.description import FINGERS
 from rh8d.virtual.arm import quat_from_matrix
 from rh8d.virtual.world import SIDE_GRASP, TABLE_TOP_Z, TOP_GRASP, FloatArray, World
 from synergy import PostureDecoder
@@ -45,6 +47,8 @@ THUMB_GAP_M = 0.001
 APPROACH_M = 0.08
 #: Least clearance of the ring and little fingers off the object in a side grasp, m.
 RING_CLEARANCE_M = 0.002
+#: Least clearance of every finger off the table in a side grasp, open or closed, m.
+TABLE_CLEARANCE_M = 0.005
 #: World-from-base rotations to try per grasp type, in order of preference.
 GRASP_ROTATIONS: dict[str, tuple[FloatArray, ...]] = {
     "tripod": (SIDE_GRASP, TOP_GRASP),
@@ -83,18 +87,31 @@ def posture(decoder: PostureDecoder, grasp_type: str, size_m: float) -> FloatArr
 def place(world: World, decoder: PostureDecoder, grasp_type: str,
           below_top_m: float = BELOW_TOP_M) -> GraspPlacement:
     """The grasp of ``world``'s object where it stands, ``below_top_m`` under its top: the
-    first of the grasp type's rotations that keeps ring and little clear of the object."""
+    first of the grasp type's rotations that keeps ring and little clear of the object and
+    every finger clear of the table."""
     if grasp_type not in GRASP_ROTATIONS:
         raise ValueError(f"unknown grasp type {grasp_type!r}; expected one of "
                          f"{sorted(GRASP_ROTATIONS)}")
     *preferred, last = GRASP_ROTATIONS[grasp_type]
     for rotation in preferred:
         placement, contact = _place(world, decoder, grasp_type, below_top_m, rotation)
-        if min(world.finger_clearance(contact, placement.flange_pos, placement.flange_quat,
-                                      finger) for finger in ("ring", "little")) \
-                >= RING_CLEARANCE_M:
+        if _clear(world, decoder, grasp_type, placement, contact):
             return placement
     return _place(world, decoder, grasp_type, below_top_m, last)[0]
+
+
+def _clear(world: World, decoder: PostureDecoder, grasp_type: str,
+           placement: GraspPlacement, contact: FloatArray) -> bool:
+    """Whether ring and little stay off the object at contact, and every finger off the
+    table both open and at contact (an upright finger row reaches low beside a short
+    object; a finger pressed on the table trips its servo's overload cut-off)."""
+    pose = (placement.flange_pos, placement.flange_quat)
+    if min(world.finger_clearance(contact, *pose, finger)
+           for finger in ("ring", "little")) < RING_CLEARANCE_M:
+        return False
+    open_hand = posture(decoder, grasp_type, placement.pregrasp_size_m)
+    return min(world.finger_clearance(q, *pose, finger, to="table")
+               for q in (open_hand, contact) for finger in FINGERS) >= TABLE_CLEARANCE_M
 
 
 def _place(world: World, decoder: PostureDecoder, grasp_type: str, below_top_m: float,

@@ -54,6 +54,9 @@ LIFT_S = 8.0
 AFTER_LIFT_S = 1.0
 #: Lowering speed while feeling for the support, m/s.
 LOWER_SPEED_M_S = 0.03
+#: How far past the first touch the arm may lower an object whose support is not felt, m:
+#: then it stops (further, the hand would be pressed into the table until a servo trips).
+LOWER_PAST_M = 0.02
 #: Height over its place on the table at which the person offers an object, m.
 OFFER_HEIGHT_M = 0.15
 #: How hard the person holds the offered object, N (gently: it centres itself in the grasp).
@@ -151,12 +154,13 @@ class Run:
         """Lower until the controller feels the support (a baseline: until it touches), let go."""
         ctl, rec = self.controller, self.recorder
         self._phase("lower")
+        depth = self.rig.sim.world.support_gap() + LOWER_PAST_M
         if ctl.detects_support():
-            self.rig.arm.lower_until(lambda: ctl.mode is not Mode.GRASP, LOWER_SPEED_M_S, 0.25)
+            self.rig.arm.lower_until(lambda: ctl.mode is not Mode.GRASP, LOWER_SPEED_M_S, depth)
             self.rig.wait_arm()
             self.details["support_felt"] = float(self.rig.arm.stopped_by_predicate)
         else:
-            self.rig.arm.lower_until(rec.touching_support, LOWER_SPEED_M_S, 0.25)
+            self.rig.arm.lower_until(rec.touching_support, LOWER_SPEED_M_S, depth)
             self.rig.wait_arm()
             self.rig.wait_sim(0.2)
             ctl.release()

@@ -654,15 +654,18 @@ class World:
         return (pos - base_pos) @ base_rot, np.einsum("ji,fjk->fik", base_rot, rot)
 
     def finger_clearance(self, q8: Vec, flange_pos: Vec, flange_quat: Vec,
-                         finger: str) -> float:
-        """Least distance from ``finger``'s links to the object, m (negative: they overlap),
-        with the hand at a flange pose and posture and the object where it is now.
+                         finger: str, to: str = "object") -> float:
+        """Least distance from ``finger``'s links to the object (or, ``to="table"``, the
+        table), m (negative: they overlap), with the hand at a flange pose and posture and
+        the object where it is now.
 
         Computed on a copy, like :meth:`pad_frames_at`: how a script checks that the open
-        hand clears the object before it closes.
+        hand clears the object before it closes, and that no finger will hit the table.
         """
         if finger not in desc.FINGERS:
             raise WorldError(f"finger must be one of {desc.FINGERS}, got {finger!r}")
+        if to not in ("object", "table"):
+            raise WorldError(f"to must be 'object' or 'table', got {to!r}")
         m = self.model
         d = mujoco.MjData(m)
         d.qpos[:] = self.data.qpos
@@ -671,14 +674,25 @@ class World:
         self._set_hand_joints(d, np.clip(_as_array(q8, (8,), "q8"), self._ctrl_lo,
                                          self._ctrl_hi))
         mujoco.mj_kinematics(m, d)
-        body = m.body("object").id
         names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(b)) or ""
                  for b in m.geom_bodyid]
         links = [g for g, name in enumerate(names) if name.startswith(f"{finger}_")]
-        objects = np.flatnonzero(m.geom_bodyid == body)
+        if to == "object":
+            others = np.flatnonzero(m.geom_bodyid == m.body("object").id)
+        else:
+            others = np.array([m.geom("table").id])
         reach = 0.1  # distances beyond this are reported as this
         return float(min(mujoco.mj_geomDistance(m, d, int(g), int(o), reach, None)
-                         for g in links for o in objects))
+                         for g in links for o in others))
+
+    def support_gap(self) -> float:
+        """Least distance from the object to the table or the box, m (0 when it rests)."""
+        m, d = self.model, self.data
+        objects = np.flatnonzero(m.geom_bodyid == self._object_body)
+        supports = (m.geom("table").id, m.geom("box").id)
+        reach = 1.0  # distances beyond this are reported as this
+        return max(0.0, float(min(mujoco.mj_geomDistance(m, d, int(o), s, reach, None)
+                                  for o in objects for s in supports)))
 
     def flange_position_for(self, q8: Vec,
                             target: Vec,
