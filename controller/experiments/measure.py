@@ -20,6 +20,7 @@ import numpy as np
 
 from controller.law import Mode
 from rh8d.virtual.simulation import Simulation
+from rh8d.virtual.world import SUPPORTS
 
 #: An object this far (m) from where the hand held it after the lift has left the grasp
 #: (so has one that touches the table or the box while carried).
@@ -59,7 +60,7 @@ class Recorder:
         m = sim.world.model
         self._object_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, sim.world.spec.name)
         self._support_geoms = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
-                               for name in ("table", "box")}
+                               for name in SUPPORTS}
         sim.on_frame(self._on_frame)
 
     def set_phase(self, phase: str) -> None:

@@ -94,14 +94,15 @@ def place(world: World, decoder: PostureDecoder, grasp_type: str,
                          f"{sorted(GRASP_ROTATIONS)}")
     *preferred, last = GRASP_ROTATIONS[grasp_type]
     for rotation in preferred:
-        placement, contact = _place(world, decoder, grasp_type, below_top_m, rotation)
-        if _clear(world, decoder, grasp_type, placement, contact):
+        placement, open_hand, contact = _place(world, decoder, grasp_type, below_top_m,
+                                               rotation)
+        if _clear(world, placement, open_hand, contact):
             return placement
     return _place(world, decoder, grasp_type, below_top_m, last)[0]
 
 
-def _clear(world: World, decoder: PostureDecoder, grasp_type: str,
-           placement: GraspPlacement, contact: FloatArray) -> bool:
+def _clear(world: World, placement: GraspPlacement, open_hand: FloatArray,
+           contact: FloatArray) -> bool:
     """Whether ring and little stay off the object at contact, and every finger off the
     table both open and at contact (an upright finger row reaches low beside a short
     object; a finger pressed on the table trips its servo's overload cut-off)."""
@@ -109,14 +110,13 @@ def _clear(world: World, decoder: PostureDecoder, grasp_type: str,
     if min(world.finger_clearance(contact, *pose, finger)
            for finger in ("ring", "little")) < RING_CLEARANCE_M:
         return False
-    open_hand = posture(decoder, grasp_type, placement.pregrasp_size_m)
     return min(world.finger_clearance(q, *pose, finger, to="table")
                for q in (open_hand, contact) for finger in FINGERS) >= TABLE_CLEARANCE_M
 
 
 def _place(world: World, decoder: PostureDecoder, grasp_type: str, below_top_m: float,
-           rotation: FloatArray) -> tuple[GraspPlacement, FloatArray]:
-    """The placement with one hand rotation, and the posture at the object's width."""
+           rotation: FloatArray) -> tuple[GraspPlacement, FloatArray, FloatArray]:
+    """The placement with one hand rotation, and the open and the width's postures."""
     obj = world.object_pose().pos
     top = obj[2] + world.spec.half_height
     centre = np.array([obj[0], obj[1], max(top - below_top_m, TABLE_TOP_Z + MIN_HEIGHT_M)])
@@ -131,4 +131,4 @@ def _place(world: World, decoder: PostureDecoder, grasp_type: str, below_top_m: 
     for _ in range(3 if grasp_type != "pinch" else 0):  # the pinch is already clear of it
         flange[0] += world.finger_clearance(open_hand, flange, quat, "thumb") - THUMB_GAP_M
     approach: FloatArray = flange + APPROACH_M * rotation[:, 1]  # base +y: away from the palm
-    return GraspPlacement(flange, quat, pregrasp, approach), contact
+    return GraspPlacement(flange, quat, pregrasp, approach), open_hand, contact

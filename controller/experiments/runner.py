@@ -154,7 +154,7 @@ class Run:
         """Lower until the controller feels the support (a baseline: until it touches), let go."""
         ctl, rec = self.controller, self.recorder
         self._phase("lower")
-        depth = self.rig.sim.world.support_gap() + LOWER_PAST_M
+        depth = self.rig.sim.support_gap() + LOWER_PAST_M
         if ctl.detects_support():
             self.rig.arm.lower_until(lambda: ctl.mode is not Mode.GRASP, LOWER_SPEED_M_S, depth)
             self.rig.wait_arm()

@@ -155,6 +155,10 @@ class Simulation:
         with self.lock:
             return self.world.object_pose()
 
+    def support_gap(self) -> float:
+        with self.lock:
+            return self.world.support_gap()
+
     def object_in_hand(self) -> FloatArray:
         """The object's position in the hand-base frame (slip shows as its change), m."""
         with self.lock:

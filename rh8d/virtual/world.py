@@ -61,6 +61,8 @@ TABLE_HALF_SIZE = (0.6, 0.6, 0.025)
 #: The box of experiment 2 (centre and half-extents, metres), standing on the table.
 BOX_CENTER = (0.0, 0.30, 0.05)
 BOX_HALF_SIZE = (0.08, 0.08, 0.05)
+#: The geoms an object can be set down on.
+SUPPORTS = ("table", "box")
 #: Where :meth:`World.reset` puts the object when no position is given.
 DEFAULT_OBJECT_XY = (0.0, 0.0)
 #: The flange pose the hand starts at: 30 cm above the table, clear of the object.
@@ -156,6 +158,24 @@ def slerp(q0: FloatArray, q1: FloatArray, s: float | FloatArray) -> FloatArray:
     out: FloatArray = np.concatenate(
         [w0 * w1 - (v1 @ v0)[..., None], w0 * v1 + w1 * v0 + np.cross(v0, v1)], axis=-1)
     return out
+
+
+def _ramp_steps(ramp_s: float) -> int:
+    """How many physics steps a ramp of ``ramp_s`` seconds takes (checked)."""
+    if not (math.isfinite(ramp_s) and ramp_s >= 0):
+        raise WorldError(f"ramp_s must be a finite time >= 0, got {ramp_s}")
+    return round(ramp_s / TIMESTEP_S)
+
+
+def _ramp_fractions(steps: int) -> FloatArray:
+    """The fraction of a ramp done after each of its ``steps`` steps: 1/steps .. 1."""
+    return np.arange(1, steps + 1) / steps
+
+
+def _next_row(ramp: tuple[FloatArray, int]) -> tuple[FloatArray, tuple[FloatArray, int] | None]:
+    """A ramp's row for this step, and the ramp left after it (None when it is done)."""
+    rows, done = ramp
+    return rows[done], (None if done + 1 >= len(rows) else (rows, done + 1))
 
 
 def _vec(values: Vec) -> str:
@@ -428,7 +448,7 @@ class World:
         self._push = np.zeros(3)
         self._hold: tuple[FloatArray, float] | None = None
         self._ramp: tuple[FloatArray, int] | None = None  # the targets per step, steps done
-        self._flange_ramp: tuple[FloatArray, FloatArray, int] | None = None  # pos, quat, done
+        self._flange_ramp: tuple[FloatArray, int] | None = None  # rows of pos + quat, done
         self._mass_added = False  # add_mass changed the model: a reset rebuilds it
         mujoco.mj_forward(m, self.data)
 
@@ -516,23 +536,17 @@ class World:
         ``ramp_s``; a new call starts a new ramp from wherever the targets are).
         """
         q = np.clip(_as_array(q8, (8,), "q8"), self._ctrl_lo, self._ctrl_hi)
-        if not (math.isfinite(ramp_s) and ramp_s >= 0):
-            raise WorldError(f"ramp_s must be a finite time >= 0, got {ramp_s}")
-        steps = round(ramp_s / TIMESTEP_S)
+        steps = _ramp_steps(ramp_s)
         if steps <= 1 or np.array_equal(q, self.data.ctrl):
             self._ramp = None
             self.data.ctrl[:] = q
         else:  # every step's targets at once: stepping then only copies a row
             start = np.array(self.data.ctrl)
-            fractions = np.arange(1, steps + 1) / steps
-            self._ramp = (start + (q - start) * fractions[:, None], 0)
+            self._ramp = (start + (q - start) * _ramp_fractions(steps)[:, None], 0)
 
     def _advance_ramp(self) -> None:
-        if self._ramp is None:
-            return
-        rows, done = self._ramp
-        self.data.ctrl[:] = rows[done]
-        self._ramp = None if done + 1 >= len(rows) else (rows, done + 1)
+        if self._ramp is not None:
+            self.data.ctrl[:], self._ramp = _next_row(self._ramp)
 
     def actuator_targets(self) -> FloatArray:
         """The eight position targets the actuators track now, radians."""
@@ -586,28 +600,24 @@ class World:
         """
         target = _as_array(pos, (3,), "flange position")
         turn = _unit_quat(quat)
-        if not (math.isfinite(ramp_s) and ramp_s >= 0):
-            raise WorldError(f"ramp_s must be a finite time >= 0, got {ramp_s}")
-        steps = round(ramp_s / TIMESTEP_S)
+        steps = _ramp_steps(ramp_s)
         if steps <= 1:
             self._flange_ramp = None
             self.data.mocap_pos[self._mocap] = target
             self.data.mocap_quat[self._mocap] = turn
             return
         start_pos = np.array(self.data.mocap_pos[self._mocap])
-        start_quat = np.array(self.data.mocap_quat[self._mocap])
-        fractions = np.arange(1, steps + 1) / steps
-        positions = start_pos + (target - start_pos) * fractions[:, None]
-        quats = slerp(start_quat, turn, fractions)
-        self._flange_ramp = (positions, quats, 0)
+        fractions = _ramp_fractions(steps)
+        rows = np.concatenate([start_pos + (target - start_pos) * fractions[:, None],
+                               slerp(np.array(self.data.mocap_quat[self._mocap]), turn,
+                                     fractions)], axis=1)
+        self._flange_ramp = (rows, 0)
 
     def _advance_flange_ramp(self) -> None:
-        if self._flange_ramp is None:
-            return
-        positions, quats, done = self._flange_ramp
-        self.data.mocap_pos[self._mocap] = positions[done]
-        self.data.mocap_quat[self._mocap] = quats[done]
-        self._flange_ramp = None if done + 1 >= len(positions) else (positions, quats, done + 1)
+        if self._flange_ramp is not None:
+            row, self._flange_ramp = _next_row(self._flange_ramp)
+            self.data.mocap_pos[self._mocap] = row[:3]
+            self.data.mocap_quat[self._mocap] = row[3:]
 
     def flange_target(self) -> Pose:
         """The commanded flange pose."""
@@ -689,7 +699,7 @@ class World:
         """Least distance from the object to the table or the box, m (0 when it rests)."""
         m, d = self.model, self.data
         objects = np.flatnonzero(m.geom_bodyid == self._object_body)
-        supports = (m.geom("table").id, m.geom("box").id)
+        supports = [m.geom(name).id for name in SUPPORTS]
         reach = 1.0  # distances beyond this are reported as this
         return max(0.0, float(min(mujoco.mj_geomDistance(m, d, int(o), s, reach, None)
                                   for o in objects for s in supports)))
