@@ -15,6 +15,8 @@ On a shared machine, compare ratios from the same run rather than absolute figur
 
 Targets (issue 2): paced, >= 95 % of the wire limit's cycle rate at <= 1/10 of the
 reference's CPU a cycle; unpaced, >= the reference's cycles a second at <= 1/2 its CPU.
+Last, it prints what one pty round trip costs here (``bench_pty.py``) and the best paced rate
+that leaves to a driver and an emulator that cost nothing.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
+import bench_pty
 import dynamixel_sdk as dxl
 
 from rh8d import RH8D, Bus
@@ -207,6 +210,8 @@ def main() -> None:
                   f"CPU target <= 0.1 x reference")
         else:
             print("  targets: >= 1.0 x cycles/s, <= 0.5 x CPU/cycle")
+    print("\nthe floor under every driver on this machine (bench_pty.py): ", end="")
+    bench_pty.report(wire_limit_s(delay_s), trips=300)
 
 
 if __name__ == "__main__":

@@ -51,8 +51,10 @@ SLIP_LIMIT_MM = 5.0
 #: A known failure, measured on the virtual hand: the cup is received, held and handed back
 #: (peak 1.4 N, crush limit 2.5 N), and the grasp tightens after the second and third lot
 #: of coins but not the first: the first lot (20 g) raises f_min from 0.12 to 0.25 N while
-#: the grip, which settled above f_min on closing, already presses 0.29 N. Lots of 50 g
-#: tighten every time (peak 2.09 N). Strict: the test reports when it passes.
+#: the grip, which settled above f_min on closing (the first finger's push on the cup the
+#: person still held read as load), already presses 0.29 N. Other lot sizes are no fix:
+#: lots of 40 / 45 / 50 / 60 g tighten 2 / 3 / 3 / 2 times of 3, since each tightening
+#: overshoots too. Strict: the test reports when it passes.
 FIRST_LOT_WITHIN_MARGIN = pytest.mark.xfail(
     strict=True, reason="the first 20 g of coins stay within the grip's margin: no tightening")
 
