@@ -178,6 +178,14 @@ def _next_row(ramp: tuple[FloatArray, int]) -> tuple[FloatArray, tuple[FloatArra
     return rows[done], (None if done + 1 >= len(rows) else (rows, done + 1))
 
 
+def _least_distance(m: mujoco.MjModel, d: mujoco.MjData, geoms: Sequence[int],
+                    others: Sequence[int], reach: float) -> float:
+    """Least distance between any of ``geoms`` and any of ``others``, m (negative: they
+    overlap; ``reach`` where every pair is further apart than that)."""
+    return float(min(mujoco.mj_geomDistance(m, d, g, o, reach, None)
+                     for g in geoms for o in others))
+
+
 def _vec(values: Vec) -> str:
     return " ".join(f"{float(v):.10g}" for v in values)
 
@@ -687,22 +695,17 @@ class World:
         names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(b)) or ""
                  for b in m.geom_bodyid]
         links = [g for g, name in enumerate(names) if name.startswith(f"{finger}_")]
-        if to == "object":
-            others = np.flatnonzero(m.geom_bodyid == m.body("object").id)
-        else:
-            others = np.array([m.geom("table").id])
-        reach = 0.1  # distances beyond this are reported as this
-        return float(min(mujoco.mj_geomDistance(m, d, int(g), int(o), reach, None)
-                         for g in links for o in others))
+        others = self._object_geoms() if to == "object" else [m.geom("table").id]
+        return _least_distance(m, d, links, others, reach=0.1)
 
     def support_gap(self) -> float:
         """Least distance from the object to the table or the box, m (0 when it rests)."""
-        m, d = self.model, self.data
-        objects = np.flatnonzero(m.geom_bodyid == self._object_body)
+        m = self.model
         supports = [m.geom(name).id for name in SUPPORTS]
-        reach = 1.0  # distances beyond this are reported as this
-        return max(0.0, float(min(mujoco.mj_geomDistance(m, d, int(o), s, reach, None)
-                                  for o in objects for s in supports)))
+        return max(0.0, _least_distance(m, self.data, self._object_geoms(), supports, reach=1.0))
+
+    def _object_geoms(self) -> list[int]:
+        return [int(g) for g in np.flatnonzero(self.model.geom_bodyid == self._object_body)]
 
     def flange_position_for(self, q8: Vec,
                             target: Vec,
