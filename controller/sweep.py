@@ -39,8 +39,8 @@ FRICTIONS = (0.4, 0.8)
 TIGHT_M = -0.015
 LOOSE_M = 0.002
 CONTROLLERS = ("synergy", "open_loop_tight", "open_loop_loose", "per_finger")
-COLUMNS = ("object", "grasp_type", "friction", "mass_kg", "controller", "success", "lifted",
-           "lift_mm", "slip_mm", "dropped", "peak_normal_n", "mean_normal_n", "released",
+COLUMNS = ("object", "grasp_type", "friction", "mass_kg", "controller", "success", "held",
+           "lifted", "lift_mm", "slip_mm", "dropped", "peak_normal_n", "mean_normal_n", "released",
            "release_delay_s", "early_release", "crushed", "wall_s", "error")
 
 
@@ -126,18 +126,6 @@ def write_csv(rows: Sequence[dict[str, object]], path: Path) -> None:
             writer.writerow({k: row.get(k) for k in COLUMNS})
 
 
-def _true(value: object) -> bool:
-    """A boolean cell, from an outcome (bool) or read back from the CSV ("True")."""
-    return value is True or value == "True"
-
-
-def _held(row: dict[str, object]) -> bool:
-    """Lifted, carried, let go at the support, not crushed, however much it slipped."""
-    return (_true(row["lifted"]) and not _true(row["dropped"]) and _true(row["released"])
-            and not _true(row["early_release"]) and not _true(row["crushed"])
-            and not row.get("error"))
-
-
 def summarize(rows: Sequence[dict[str, object]]) -> dict[str, dict[str, float]]:
     """Per controller: held rate (all but the slip limit), success rate, median slip (mm),
     median peak normal force (N)."""
@@ -150,8 +138,8 @@ def summarize(rows: Sequence[dict[str, object]]) -> dict[str, dict[str, float]]:
             finite = [v for v in values if math.isfinite(v)]
             return float(np.median(finite)) if finite else math.nan
         out[name] = {"cases": float(len(mine)),
-                     "held_rate": sum(_held(r) for r in mine) / len(mine),
-                     "success_rate": sum(_true(r["success"]) for r in mine) / len(mine),
+                     "held_rate": sum(bool(r["held"]) for r in mine) / len(mine),
+                     "success_rate": sum(bool(r["success"]) for r in mine) / len(mine),
                      "slip_mm": median("slip_mm"), "peak_normal_n": median("peak_normal_n")}
     return out
 

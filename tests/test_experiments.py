@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -274,3 +275,18 @@ def test_tripods_grasp_from_the_side_unless_ring_and_little_would_meet_object_or
     with pytest.raises(WorldError, match="to must be"):
         world.finger_clearance(np.zeros(8), placement.flange_pos, placement.flange_quat,
                                "little", to="floor")
+
+
+def test_held_is_the_acceptance_but_slip_and_success_adds_the_slip_limit() -> None:
+    good = Outcome("x", "bottle", "tripod", "synergy", lifted=True, lift_mm=100.0, slip_mm=1.0,
+                   dropped=False, peak_normal_n=3.0, mean_normal_n=1.0, released=True,
+                   release_delay_s=0.1, early_release=False, crushed=False, wall_s=1.0,
+                   sim_s=30.0, friction=0.5, mass_kg=0.38)
+    assert good.held and good.success
+    slipped = replace(good, slip_mm=SLIP_LIMIT_MM)
+    assert slipped.held and not slipped.success
+    assert slipped.to_dict()["held"] is True and slipped.to_dict()["success"] is False
+    for failed in (replace(good, dropped=True), replace(good, crushed=True),
+                   replace(good, early_release=True), replace(good, released=False),
+                   replace(good, lifted=False), replace(good, error="LoopStopped: overload")):
+        assert not failed.held and not failed.success

@@ -46,14 +46,20 @@ class Outcome:
     error: str = ""  # why the run stopped early (e.g. a servo's overload cut-off), if it did
 
     @property
-    def success(self) -> bool:
-        """Held, not dropped, not crushed, slip under 5 mm, and let go only when it should."""
+    def held(self) -> bool:
+        """Lifted, not dropped, not crushed, and let go only when it should (however much
+        it slipped in the hand)."""
         return (not self.error and self.lifted and not self.dropped and not self.crushed
-                and not self.early_release and self.released
-                and (math.isnan(self.slip_mm) or self.slip_mm < 5.0))
+                and not self.early_release and self.released)
+
+    @property
+    def success(self) -> bool:
+        """Held, and slip under 5 mm."""
+        return self.held and (math.isnan(self.slip_mm) or self.slip_mm < 5.0)
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
+        data["held"] = self.held
         data["success"] = self.success
         return data
 
