@@ -27,11 +27,13 @@ reply is in is modelled. No byte comes earlier than on a wire (on one, a reply's
 could be seen up to its length sooner); the adapter's own latency is not added.
 
 Waiting is tuned for wake-up latency, which is most of what the emulator adds to a cycle: a
-sleep of more than a couple of hundred microseconds lets an idle CPU drop into a deep state
-(measured on a 2-vCPU VM: a 200-500 us sleep wakes a median 40-50 us late, one in ten over
-65-135 us; a 50-150 us one about 6 us), so the thread sleeps in slices of at most
+long sleep lets an idle CPU drop into a deep state, so the thread sleeps in slices of at most
 :data:`SLICE_S` (its timer slack at 1 ns) and spins the last :data:`SPIN_S` before a deadline.
-The cost is a few more wake-ups per reply while paced; idle or unpaced, nothing changes.
+How much that buys depends on the machine: on the 2-vCPU VM this was built on, one day a
+200-500 us sleep woke a median 40-50 us late and a 50-150 us one about 6 us; another day a
+100-150 us sleep woke 70-121 us late and a 50 us one 6.5 us, yet slices of 50 us instead of
+150 us left the bus benchmark's paced rate unchanged (168-169 vs 161-168 cycles/s). The cost
+is a few more wake-ups per reply while paced; idle or unpaced, nothing changes.
 
 Fault injection (:class:`Faults`, changeable at run time): each reply byte is dropped with
 probability ``drop_rate`` or gets one bit flipped with ``bit_flip_rate``; every reply waits an

@@ -156,6 +156,7 @@ class Simulation:
             return self.world.object_pose()
 
     def support_gap(self) -> float:
+        """The object's least distance to the table or the box, m (``World.support_gap``)."""
         with self.lock:
             return self.world.support_gap()
 
