@@ -4,9 +4,9 @@
 * :class:`OpenLoopGrasp`: closes the synergy posture to a fixed grasp size and holds it,
   whatever the fingertips feel (the sweep runs a too-tight and a too-loose size).
 * :class:`PerFingerForce`: no synergy; each active finger's flexion actuator is driven by
-  its own force error, with the paper's band per finger (``f_min_i = G |t_i| + f_offset``,
-  ``f_max_i = f_min_i + w``) and low-pass filters; thumb adduction and the other joints stay
-  at the pre-grasp posture.
+  its own force error, with the law's band per finger (``f_min_i = G |t_i| + f_offset``,
+  ``f_max_i`` from :meth:`ControllerParams.band_top`) and low-pass filters; thumb adduction
+  and the other joints stay at the pre-grasp posture.
 
 Neither detects a support: the experiment script releases them when the object touches the
 support or the person takes it (an oracle the synergy controller does not get). Both run
@@ -165,8 +165,8 @@ class PerFingerForce(_FrameLoop):
                 error = 0.0
                 if self._fn[i] < f_min[i]:
                     error = f_min[i] - self._fn[i]
-                elif self._fn[i] > f_min[i] + p.band_n:
-                    error = f_min[i] + p.band_n - self._fn[i]
+                elif self._fn[i] > (f_max := p.band_top(f_min[i])):
+                    error = f_max - self._fn[i]
                 in_band = in_band and error <= 0.0
                 rng = ACTUATOR_RANGES[joint]
                 self._targets[joint] = float(np.clip(

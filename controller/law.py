@@ -15,7 +15,9 @@ Per step, over the active fingers of the grasp type:
    (measured on the virtual hand with the chips can). A squeeze is internal to the grasp
    and cancels in the summed load, which is exactly what friction has to carry.
 2. Low-pass: ``x_hat <- a*x + (1-a)*x_hat`` with ``a_n`` for ``fn`` and ``a_t`` for ``ft``.
-3. Band: ``f_min = G*ft_hat + f_offset``, ``f_max = f_min + w``.
+3. Band: ``f_min = G*ft_hat + f_offset``, ``f_max = f_min + w`` with a width that grows
+   with the load, ``w = band_n + band_ratio*f_min`` (the paper's fixed ``w`` is
+   ``band_ratio = 0``; why not fixed: see :mod:`controller.params`).
 4. GRASP: ``g -= K*(f_min - fn_hat)`` below the band, ``g += K*(fn_hat - f_max)`` above
    it, unchanged inside it.
 5. RELEASE: ``g += K_release*max(fn_hat, 0)`` (never closes).
@@ -195,7 +197,7 @@ def _reading_fault(dt_s: float, readings: list[float], params: ControllerParams)
 def _held(state: ControllerState, params: ControllerParams, reason: Hold) -> Command:
     f_min = params.gain * state.tangential_hat_n + params.force_offset_n
     return Command(state.grasp_size_m, state.grasp_type, state.mode, reason, state.normal_hat_n,
-                   state.tangential_hat_n, f_min, f_min + params.band_n, _NAN3, math.nan,
+                   state.tangential_hat_n, f_min, params.band_top(f_min), _NAN3, math.nan,
                    state.support_count, state.carried_count >= params.carry_frames)
 
 
@@ -284,7 +286,7 @@ def step(state: ControllerState, obs: Observation,
     fn_hat = params.alpha_normal * fn + (1.0 - params.alpha_normal) * state.normal_hat_n
     ft_hat = params.alpha_tangential * ft + (1.0 - params.alpha_tangential) * state.tangential_hat_n
     f_min = params.gain * ft_hat + params.force_offset_n
-    f_max = f_min + params.band_n
+    f_max = params.band_top(f_min)
 
     angle = _angle(net, params.gravity_world)
     strong = load_n >= params.support_min_n

@@ -9,9 +9,16 @@ over K in {0.0005 .. 0.008} x w in {0.1, 0.25, 0.5} N; from K = 0.004 the grasp 
 limit-cycles, and w < 0.25 N chatters on sensor noise; K = 0.002 settles within 0.5 s of
 contact without reversals. The loop closes through the object, so ``k_grasp_m_per_n``
 times the contact stiffness (newtons of normal force per metre of grasp size) must stay
-below about 1, or the grasp oscillates. The band w = 1.0 N and the support thresholds
-(0.3 N for 5 frames) were tuned with the paper's experiments on the virtual hand: a
-wider band keeps the grasp still while the arm accelerates. Support detection is armed
+below about 1, or the grasp oscillates. The support thresholds (0.3 N for 5 frames) were
+tuned with the paper's experiments on the virtual hand. The deadband's width grows with
+the load: ``w = band_n + band_ratio * f_min`` (0.05 N + 0.5 f_min; the paper's fixed width
+is ``band_ratio = 0``). A fixed width fits one weight only: 1.0 N kept the bottle and the
+chips can still while the arm accelerated (0.1 N dropped the can while rotating it), but is
+nine times the empty cup's f_min (0.11 N), so the grip the closing left on the cup (0.29
+N) was never loosened towards it, and the first 20 g of coins (f_min +0.13 N) stayed
+inside the band: no tightening. Proportional, the band is 0.11 N wide on the empty cup and
+1.3 N on the bottle, and the experiments pass at 0.05 N + 0.3 f_min to 0.1 N + 0.3 f_min
+too (measured on the virtual hand; at 0.02 N + 0.3 f_min the cup drops). Support detection is armed
 only after 25 carried frames (0.5 s at 50 Hz), so that a nudge during the lift does not
 read as a support. A step of the grasp size is at most 1 mm (50 mm/s at 50 Hz, about the
 fingers' speed): without the limit the force spike of a first contact (4-5 N for a frame
@@ -45,7 +52,11 @@ class ControllerParams(BaseModel):
     force_offset_n: float = Field(
         default=0.05, ge=0.0, description="f_offset: least normal force per finger, N")
     band_n: float = Field(
-        default=1.0, ge=0.0, description="w: width of the deadband above f_min, N")
+        default=0.05, ge=0.0, description="w: fixed part of the deadband's width above f_min, N")
+    band_ratio: float = Field(
+        default=0.5, ge=0.0,
+        description="part of the deadband's width proportional to f_min (0 = the paper's "
+        "fixed-width band), dimensionless")
     k_grasp_m_per_n: float = Field(
         default=0.002, gt=0.0,
         description="K: grasp-size change per newton of force error per control step, m/N")
@@ -103,6 +114,10 @@ class ControllerParams(BaseModel):
         if math.hypot(*self.gravity_world) == 0.0:
             raise ValueError("gravity_world must not be the zero vector")
         return self
+
+    def band_top(self, f_min_n: float) -> float:
+        """f_max: the squeeze above which the grasp loosens, for a least squeeze ``f_min_n``."""
+        return f_min_n + self.band_n + self.band_ratio * f_min_n
 
     @property
     def size_range_m(self) -> tuple[float, float]:

@@ -49,15 +49,6 @@ def _held_and_let_go_at_the_support(outcome: Outcome, lift_mm: float = 100.0) ->
 
 #: The issue's acceptance: the object moves less than this in the hand during transport, mm.
 SLIP_LIMIT_MM = 5.0
-#: A known failure, measured on the virtual hand: the cup is received, held and handed back
-#: (peak 1.4 N, crush limit 2.5 N), and the grasp tightens after the second and third lot
-#: of coins but not the first: the first lot (20 g) raises f_min from 0.12 to 0.25 N while
-#: the grip, which settled above f_min on closing (the first finger's push on the cup the
-#: person still held read as load), already presses 0.29 N. Other lot sizes are no fix:
-#: lots of 40 / 45 / 50 / 60 g tighten 2 / 3 / 3 / 2 times of 3, since each tightening
-#: overshoots too. Strict: the test reports when it passes.
-FIRST_LOT_WITHIN_MARGIN = pytest.mark.xfail(
-    strict=True, reason="the first 20 g of coins stay within the grip's margin: no tightening")
 
 
 @pytest.mark.slow
@@ -105,7 +96,6 @@ def test_pinch_handover_lets_go_only_when_the_person_pushes(tmp_path: Path) -> N
 
 
 @pytest.mark.slow
-@FIRST_LOT_WITHIN_MARGIN
 def test_add_weight_tightens_after_each_step_of_coins_without_crushing_the_cup(
         tmp_path: Path) -> None:
     outcome = _run("add_weight", tmp_path)

@@ -84,7 +84,8 @@ def _filtered(state: ControllerState, obs: Observation,
     fn_hat = PARAMS.alpha_normal * fn + (1 - PARAMS.alpha_normal) * state.normal_hat_n
     ft_hat = PARAMS.alpha_tangential * ft + (1 - PARAMS.alpha_tangential) * state.tangential_hat_n
     f_min = PARAMS.gain * ft_hat + PARAMS.force_offset_n
-    return fn_hat, ft_hat, f_min, f_min + PARAMS.band_n
+    # The band's width grows with the load: w = band_n + band_ratio * f_min.
+    return fn_hat, ft_hat, f_min, f_min + PARAMS.band_n + PARAMS.band_ratio * f_min
 
 
 def _clamp(size: float) -> float:

@@ -24,16 +24,37 @@ def test_defaults_are_the_papers_values() -> None:
 
 @settings(deadline=None)
 @given(
-    gain=st.floats(0.0, 10.0), band=st.floats(0.0, 5.0), k=st.floats(1e-6, 0.1),
-    alpha=st.floats(0.01, 1.0), debounce=st.integers(1, 50),
+    gain=st.floats(0.0, 10.0), band=st.floats(0.0, 5.0), ratio=st.floats(0.0, 3.0),
+    k=st.floats(1e-6, 0.1), alpha=st.floats(0.01, 1.0), debounce=st.integers(1, 50),
     low=st.floats(0.001, 0.1), span=st.floats(0.001, 0.2),
 )
-def test_json_round_trip_is_exact(
-    gain: float, band: float, k: float, alpha: float, debounce: int, low: float, span: float
-) -> None:
-    p = ControllerParams(gain=gain, band_n=band, k_grasp_m_per_n=k, alpha_normal=alpha,
-                         support_debounce=debounce, size_limits_m=(low, low + span))
+def test_json_round_trip_is_exact(gain: float, band: float, ratio: float, k: float,
+                                  alpha: float, debounce: int, low: float, span: float) -> None:
+    p = ControllerParams(gain=gain, band_n=band, band_ratio=ratio, k_grasp_m_per_n=k,
+                         alpha_normal=alpha, support_debounce=debounce,
+                         size_limits_m=(low, low + span))
     assert ControllerParams.from_json(p.model_dump_json()) == p
+
+
+@given(band=st.floats(0.0, 5.0), ratio=st.floats(0.0, 3.0),
+       f_min=st.floats(0.0, 30.0), more=st.floats(0.0, 30.0))
+def test_the_band_top_lies_above_f_min_and_rises_with_it(
+        band: float, ratio: float, f_min: float, more: float) -> None:
+    p = ControllerParams(band_n=band, band_ratio=ratio)
+    top = p.band_top(f_min)
+    assert top >= f_min
+    assert top == pytest.approx(f_min * (1 + ratio) + band, rel=1e-12, abs=1e-12)
+    assert p.band_top(f_min + more) >= top  # a heavier load never narrows the room above
+
+
+def test_the_default_band_is_narrow_for_the_empty_cup_and_wide_for_the_bottle() -> None:
+    """The tuned band's width at the f_min of the cup (10 g) and of the bottle (380 g)."""
+    p = ControllerParams()
+    f_min = {kg: p.gain * kg * 9.81 / 3 + p.force_offset_n for kg in (0.010, 0.380)}
+    assert p.band_top(f_min[0.010]) - f_min[0.010] < 0.13  # a 20 g lot raises f_min more
+    assert p.band_top(f_min[0.380]) - f_min[0.380] > 1.0
+    # The paper's fixed band is band_ratio 0.
+    assert ControllerParams(band_n=1.0, band_ratio=0.0).band_top(2.0) == 3.0
 
 
 def test_save_and_load_a_file(tmp_path: Path) -> None:
@@ -57,6 +78,7 @@ def test_save_and_load_a_file(tmp_path: Path) -> None:
     ('{"size_limits_m": [0.1, 0.05]}', "size_limits_m"),
     ('{"gravity_world": [0, 0, 0]}', "gravity_world"),
     ('{"band_n": "wide"}', "band_n"),
+    ('{"band_ratio": -0.5}', "band_ratio"),
     ('{"kk": 1}', "kk"),
     ('{"gain": NaN}', "gain"),
     ('{"gain": 2.0', "json"),
