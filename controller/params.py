@@ -17,10 +17,10 @@ chips can still while the arm accelerated (0.1 N dropped the can while rotating 
 nine times the empty cup's f_min (0.11 N), so the grip the closing left on the cup (0.29
 N) was never loosened towards it, and the first 20 g of coins (f_min +0.13 N) stayed
 inside the band: no tightening. Proportional, the band is 0.11 N wide on the empty cup and
-1.3 N on the bottle, and the experiments pass at 0.05 N + 0.3 f_min to 0.1 N + 0.3 f_min
-too (measured on the virtual hand; at 0.02 N + 0.3 f_min the cup drops). Support detection is armed
-only after 25 carried frames (0.5 s at 50 Hz), so that a nudge during the lift does not
-read as a support. A step of the grasp size is at most 1 mm (50 mm/s at 50 Hz, about the
+1.3 N on the bottle. All five experiments pass at 0.05 N + 0.3 f_min and 0.1 N + 0.3 f_min
+too; at 0.02 N + 0.3 f_min the cup drops (measured on the virtual hand). Support detection
+is armed only after 25 carried frames (0.5 s at 50 Hz), so that a nudge during the lift
+does not read as a support. A step of the grasp size is at most 1 mm (50 mm/s at 50 Hz, about the
 fingers' speed): without the limit the force spike of a first contact (4-5 N for a frame
 or two) asked for 8 mm a frame, and the fingers slammed shut on the bottle at 13-20 N.
 """
