@@ -268,7 +268,8 @@ def read_run(path: str | Path) -> Run:
     start = [json.loads(data) for topic, data, _ in messages if topic == START]
     if not start:
         raise RunLogError(f"{path} has no {START} message: not a complete controller run")
-    params = ControllerParams.from_json(json.dumps(start[0]["params"]))
+    # A log from before the load-proportional band has no band_ratio: its band was fixed.
+    params = ControllerParams.from_json(json.dumps({"band_ratio": 0.0, **start[0]["params"]}))
     initial = _state_from(start[0]["state"])
     cycles: dict[int, dict[str, dict[str, Any]]] = {}
     for topic, data, sequence in messages:

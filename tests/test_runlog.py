@@ -125,6 +125,34 @@ def test_replay_with_other_params_gives_other_commands(tmp_path: Path) -> None:
     assert slower[-1].grasp_size_m > recorded[-1].grasp_size_m
 
 
+class _ParamsWithoutBandRatio:
+    """What a log written before ``band_ratio`` existed holds: every other field."""
+
+    def __init__(self, params: ControllerParams) -> None:
+        self._params = params
+
+    def model_dump(self, mode: str) -> dict[str, object]:
+        dumped = self._params.model_dump(mode=mode)
+        del dumped["band_ratio"]
+        return dumped
+
+
+def test_a_log_from_before_the_proportional_band_replays_with_the_fixed_band(
+        tmp_path: Path) -> None:
+    fixed = PARAMS.model_copy(update={"band_n": 1.0, "band_ratio": 0.0})
+    state = ControllerState.initial(fixed)
+    recorded = []
+    path = tmp_path / "old.mcap"
+    with RunLogWriter(path, _ParamsWithoutBandRatio(fixed), state) as log:  # type: ignore[arg-type]
+        for i, obs in enumerate(_closing_run(20)):
+            state, cmd = step(state, obs, fixed)
+            log.write(0.02 * i, obs, cmd)
+            recorded.append(cmd)
+    assert read_run(path).params == fixed
+    assert same_commands(replay(path), recorded)
+    assert not same_commands(replay(path, PARAMS), recorded)  # the proportional band differs
+
+
 def test_unknown_signal_is_a_key_error(tmp_path: Path) -> None:
     path = tmp_path / "run.mcap"
     _record(path, _closing_run(2))
