@@ -5,7 +5,7 @@
   whatever the fingertips feel (the sweep runs a too-tight and a too-loose size).
 * :class:`PerFingerForce`: no synergy; each active finger's flexion actuator is driven by
   its own force error, with the law's band per finger (``f_min_i = G |t_i| + f_offset``,
-  ``f_max_i`` from :meth:`ControllerParams.band_top`) and low-pass filters; thumb adduction
+  ``f_max_i`` from :meth:`ControllerParams.band`) and low-pass filters; thumb adduction
   and the other joints stay at the pre-grasp posture.
 
 Neither detects a support: the experiment script releases them when the object touches the
@@ -132,6 +132,17 @@ class OpenLoopGrasp(_FrameLoop):
         return self._posture(self._size)
 
 
+def finger_force_error(normal_n: float, tangential_n: float, params: ControllerParams) -> float:
+    """How far one finger's filtered normal force lies outside the band its own tangential
+    load asks for, N: positive below ``f_min`` (flex), negative above ``f_max``, else 0."""
+    f_min, f_max = params.band(tangential_n)
+    if normal_n < f_min:
+        return f_min - normal_n
+    if normal_n > f_max:
+        return f_max - normal_n
+    return 0.0
+
+
 class PerFingerForce(_FrameLoop):
     """Each active finger's flexion follows its own force error (no synergy, no support)."""
 
@@ -158,15 +169,10 @@ class PerFingerForce(_FrameLoop):
         self._fn = p.alpha_normal * fn + (1 - p.alpha_normal) * self._fn
         self._ft = p.alpha_tangential * ft + (1 - p.alpha_tangential) * self._ft
         if self._mode is Mode.GRASP:
-            f_min = p.gain * self._ft + p.force_offset_n
             in_band = True
             for i in active:
                 joint = FLEXION_ACTUATOR[FINGERS[i]]
-                error = 0.0
-                if self._fn[i] < f_min[i]:
-                    error = f_min[i] - self._fn[i]
-                elif self._fn[i] > (f_max := p.band_top(f_min[i])):
-                    error = f_max - self._fn[i]
+                error = finger_force_error(float(self._fn[i]), float(self._ft[i]), p)
                 in_band = in_band and error <= 0.0
                 rng = ACTUATOR_RANGES[joint]
                 self._targets[joint] = float(np.clip(

@@ -14,10 +14,18 @@ Per step, over the active fingers of the grasp type:
    squeezes harder, which raises f_min, until the thumb servo trips its overload cut-off
    (measured on the virtual hand with the chips can). A squeeze is internal to the grasp
    and cancels in the summed load, which is exactly what friction has to carry.
+   Until the object has been carried (support detection not yet armed, see 7), the part of
+   the summed load that points against gravity is left out of ``ft``: it is a support's
+   reaction to the fingers pushing the object into it (the table under a grasp from
+   above), which the support carries, not the pads' friction. Counted, it raised f_min,
+   the grasp squeezed harder and pushed harder (measured in the sweep: an apple at 16-19
+   N until a servo tripped, cups crushed). Once carried, an upward load is a support or a
+   person, and counts in full until support detection lets go.
 2. Low-pass: ``x_hat <- a*x + (1-a)*x_hat`` with ``a_n`` for ``fn`` and ``a_t`` for ``ft``.
-3. Band: ``f_min = G*ft_hat + f_offset``, ``f_max = f_min + w`` with a width that grows
-   with the load, ``w = band_n + band_ratio*f_min`` (the paper's fixed ``w`` is
-   ``band_ratio = 0``; why not fixed: see :mod:`controller.params`).
+3. Band (:meth:`ControllerParams.band`): ``f_min = G*ft_hat + f_offset``,
+   ``f_max = f_min + w`` with a width that grows with the load,
+   ``w = band_n + band_ratio*f_min`` (``band_ratio = 0`` is a fixed width, the paper's
+   form; why not fixed: see :mod:`controller.params`).
 4. GRASP: ``g -= K*(f_min - fn_hat)`` below the band, ``g += K*(fn_hat - f_max)`` above
    it, unchanged inside it.
 5. RELEASE: ``g += K_release*max(fn_hat, 0)`` (never closes).
@@ -195,9 +203,9 @@ def _reading_fault(dt_s: float, readings: list[float], params: ControllerParams)
 
 
 def _held(state: ControllerState, params: ControllerParams, reason: Hold) -> Command:
-    f_min = params.gain * state.tangential_hat_n + params.force_offset_n
+    f_min, f_max = params.band(state.tangential_hat_n)
     return Command(state.grasp_size_m, state.grasp_type, state.mode, reason, state.normal_hat_n,
-                   state.tangential_hat_n, f_min, params.band_top(f_min), _NAN3, math.nan,
+                   state.tangential_hat_n, f_min, f_max, _NAN3, math.nan,
                    state.support_count, state.carried_count >= params.carry_frames)
 
 
@@ -235,6 +243,17 @@ def _net_force_world(normal: list[float], tangential: list[list[float]],
     (h00, h01, h02), (h10, h11, h12), (h20, h21, h22) = hand
     return (h00 * x + h01 * y + h02 * z, h10 * x + h11 * y + h12 * z,
             h20 * x + h21 * y + h22 * z)
+
+
+def _friction_load(net: Vector, gravity: Vector, carried: bool) -> float:
+    """|net|, less the part pointing against gravity while the object is not carried yet."""
+    gx, gy, gz = gravity
+    g = math.hypot(gx, gy, gz)
+    along = (net[0] * gx + net[1] * gy + net[2] * gz) / g
+    if carried or along >= 0.0:
+        return math.hypot(*net)
+    return math.hypot(net[0] - along * gx / g, net[1] - along * gy / g,
+                      net[2] - along * gz / g)
 
 
 def _angle(a: Vector, b: Vector) -> float:
@@ -279,14 +298,14 @@ def step(state: ControllerState, obs: Observation,
     fn = sum(readings[:n]) / n
     load_n = math.hypot(*net)
     if params.force_model == "net_load":
-        ft = load_n / n
+        carried_before = state.carried_count >= params.carry_frames
+        ft = _friction_load(net, params.gravity_world, carried_before) / n
     else:
         tx, ty, tz = map(sum, zip(*[tangential[i] for i in active], strict=True))
         ft = math.hypot(tx / n, ty / n, tz / n)
     fn_hat = params.alpha_normal * fn + (1.0 - params.alpha_normal) * state.normal_hat_n
     ft_hat = params.alpha_tangential * ft + (1.0 - params.alpha_tangential) * state.tangential_hat_n
-    f_min = params.gain * ft_hat + params.force_offset_n
-    f_max = params.band_top(f_min)
+    f_min, f_max = params.band(ft_hat)
 
     angle = _angle(net, params.gravity_world)
     strong = load_n >= params.support_min_n

@@ -257,6 +257,11 @@ def _scan(path: Path) -> tuple[list[tuple[str, bytes, int]], bool]:
     return messages, False
 
 
+#: What a field added since a log was written meant then: a log from before the
+#: load-proportional band has no band_ratio, and its band was fixed.
+_BEFORE_THE_FIELD = {"band_ratio": 0.0}
+
+
 def read_run(path: str | Path) -> Run:
     """Read a run log back; :class:`RunLogError` if it is not a controller run.
 
@@ -268,8 +273,7 @@ def read_run(path: str | Path) -> Run:
     start = [json.loads(data) for topic, data, _ in messages if topic == START]
     if not start:
         raise RunLogError(f"{path} has no {START} message: not a complete controller run")
-    # A log from before the load-proportional band has no band_ratio: its band was fixed.
-    params = ControllerParams.from_json(json.dumps({"band_ratio": 0.0, **start[0]["params"]}))
+    params = ControllerParams.from_json(json.dumps({**_BEFORE_THE_FIELD, **start[0]["params"]}))
     initial = _state_from(start[0]["state"])
     cycles: dict[int, dict[str, dict[str, Any]]] = {}
     for topic, data, sequence in messages:

@@ -62,6 +62,7 @@ def states(draw: st.DrawFn, mode: Mode | None = None) -> ControllerState:
         mode if mode is not None else draw(st.sampled_from(list(Mode))),
         draw(grasp_types), draw(sizes), draw(forces), draw(st.floats(0.0, 10.0)),
         draw(st.integers(0, PARAMS.support_debounce - 2)),
+        draw(st.integers(0, 2 * PARAMS.carry_frames)),
     )
 
 
@@ -78,7 +79,11 @@ def _filtered(state: ControllerState, obs: Observation,
     active = list(ACTIVE_FINGERS[state.grasp_type])
     fn = float(np.mean(obs.normal_n[active]))
     if params.force_model == "net_load":
-        ft = float(np.linalg.norm(_net_load_world(obs, active))) / len(active)
+        load = _net_load_world(obs, active)
+        down = np.array(params.gravity_world) / np.linalg.norm(params.gravity_world)
+        if state.carried_count < params.carry_frames and load @ down < 0:
+            load = load - (load @ down) * down  # a support's reaction: not the pads' load
+        ft = float(np.linalg.norm(load)) / len(active)
     else:
         ft = float(np.linalg.norm(np.mean(obs.tangential_n[active], axis=0)))
     fn_hat = PARAMS.alpha_normal * fn + (1 - PARAMS.alpha_normal) * state.normal_hat_n
@@ -152,6 +157,24 @@ def test_the_band_edges_decide_the_update(
     assert cmd.grasp_size_m == pytest.approx(expected, rel=0, abs=1e-15)
 
 
+@settings(deadline=None)
+@given(states(Mode.GRASP), observations(), st.floats(0.0, 2.0), st.floats(0.0, 3.0),
+       st.floats(0.0, 3.0))
+def test_any_band_setting_reports_its_band_and_holds_still_inside_it(
+    state: ControllerState, obs: Observation, band_n: float, ratio: float, more: float
+) -> None:
+    """f_max = f_min (1 + band_ratio) + band_n for any setting; inside it the size stays
+    exactly; a wider band (larger band_ratio) never opens the grasp further."""
+    params = PARAMS.model_copy(update={"band_n": band_n, "band_ratio": ratio})
+    wider = params.model_copy(update={"band_ratio": ratio + more})
+    _, cmd = step(state, obs, params)
+    _, cmd_wider = step(state, obs, wider)
+    assert cmd.f_max_n == pytest.approx(cmd.f_min_n * (1 + ratio) + band_n, abs=1e-12)
+    if cmd.f_min_n <= cmd.normal_hat_n <= cmd.f_max_n:
+        assert cmd.grasp_size_m == state.grasp_size_m
+    assert cmd_wider.grasp_size_m <= cmd.grasp_size_m + 1e-15
+
+
 @settings(max_examples=30, deadline=None)
 @given(states(), st.lists(st.tuples(observations(), st.sampled_from(list(Request))),
                           max_size=25))
@@ -212,6 +235,26 @@ def loads(draw: st.DrawFn, upward: bool) -> Observation:
     tangential = pad_loads.copy()
     tangential[:, 0] = 0.0
     return Observation(normal, tangential, pads, hand, 0.02)
+
+
+@settings(deadline=None)
+@given(states(Mode.GRASP), loads(upward=True))
+def test_before_the_object_is_carried_a_push_into_a_support_counts_only_sideways(
+    state: ControllerState, obs: Observation
+) -> None:
+    """Pressing an object into the table (its load on the hand points up) is the table's to
+    carry: until carried, only the sideways part is load; once carried, all of it is."""
+    n = len(ACTIVE_FINGERS[state.grasp_type])
+    fresh = state._replace(carried_count=0, tangential_hat_n=0.0)
+    carried = state._replace(carried_count=PARAMS.carry_frames, tangential_hat_n=0.0)
+    _, before = step(fresh, obs, PARAMS)
+    _, after = step(carried, obs, PARAMS)
+    x, y, z = before.net_force_world_n
+    assert z > 0.0  # the drawn loads point up, against gravity
+    a_t = PARAMS.alpha_tangential
+    assert before.tangential_hat_n == pytest.approx(a_t * math.hypot(x, y) / n, abs=1e-12)
+    assert after.tangential_hat_n == pytest.approx(a_t * math.hypot(x, y, z) / n, abs=1e-12)
+    assert before.f_min_n < after.f_min_n
 
 
 @settings(max_examples=30, deadline=None)
@@ -309,6 +352,10 @@ def test_a_bad_reading_holds_everything(
     assert new is state
     assert cmd.hold is bad[1]
     assert (cmd.grasp_size_m, cmd.mode) == (state.grasp_size_m, state.mode)
+    # A held step still reports the band of the load it last saw.
+    f_min = PARAMS.gain * state.tangential_hat_n + PARAMS.force_offset_n
+    assert (cmd.f_min_n, cmd.f_max_n) == pytest.approx(
+        (f_min, f_min * (1 + PARAMS.band_ratio) + PARAMS.band_n), abs=1e-12)
 
 
 @settings(deadline=None)

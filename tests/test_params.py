@@ -36,25 +36,29 @@ def test_json_round_trip_is_exact(gain: float, band: float, ratio: float, k: flo
     assert ControllerParams.from_json(p.model_dump_json()) == p
 
 
+@settings(deadline=None)
 @given(band=st.floats(0.0, 5.0), ratio=st.floats(0.0, 3.0),
-       f_min=st.floats(0.0, 30.0), more=st.floats(0.0, 30.0))
-def test_the_band_top_lies_above_f_min_and_rises_with_it(
-        band: float, ratio: float, f_min: float, more: float) -> None:
+       load=st.floats(0.0, 30.0), more=st.floats(0.0, 30.0))
+def test_the_band_widens_as_the_load_grows(
+        band: float, ratio: float, load: float, more: float) -> None:
     p = ControllerParams(band_n=band, band_ratio=ratio)
-    top = p.band_top(f_min)
-    assert top >= f_min
-    assert top == pytest.approx(f_min * (1 + ratio) + band, rel=1e-12, abs=1e-12)
-    assert p.band_top(f_min + more) >= top  # a heavier load never narrows the room above
+    f_min, f_max = p.band(load)
+    assert f_min == p.gain * load + p.force_offset_n
+    heavier_min, heavier_max = p.band(load + more)
+    assert heavier_min >= f_min  # a heavier load asks for at least the squeeze of a lighter
+    assert heavier_max - heavier_min >= f_max - f_min - 1e-12  # and never narrows the room
+    assert f_max - f_min >= band - 1e-12  # the fixed part is the least width
 
 
 def test_the_default_band_is_narrow_for_the_empty_cup_and_wide_for_the_bottle() -> None:
-    """The tuned band's width at the f_min of the cup (10 g) and of the bottle (380 g)."""
+    """The tuned band's width at the load of the cup (10 g) and of the bottle (380 g), each
+    carried by three fingers."""
     p = ControllerParams()
-    f_min = {kg: p.gain * kg * 9.81 / 3 + p.force_offset_n for kg in (0.010, 0.380)}
-    assert p.band_top(f_min[0.010]) - f_min[0.010] < 0.13  # a 20 g lot raises f_min more
-    assert p.band_top(f_min[0.380]) - f_min[0.380] > 1.0
-    # The paper's fixed band is band_ratio 0.
-    assert ControllerParams(band_n=1.0, band_ratio=0.0).band_top(2.0) == 3.0
+    width = {kg: p.band(kg * 9.81 / 3)[1] - p.band(kg * 9.81 / 3)[0] for kg in (0.010, 0.380)}
+    assert width[0.010] < 0.13  # less than one 20 g lot raises f_min
+    assert width[0.380] > 1.0
+    # A fixed width (the paper's form) with band_ratio 0; 1.0 N was this SDK's earlier default.
+    assert ControllerParams(band_n=1.0, band_ratio=0.0).band(1.0) == pytest.approx((2.05, 3.05))
 
 
 def test_save_and_load_a_file(tmp_path: Path) -> None:

@@ -150,7 +150,8 @@ def test_a_log_from_before_the_proportional_band_replays_with_the_fixed_band(
             recorded.append(cmd)
     assert read_run(path).params == fixed
     assert same_commands(replay(path), recorded)
-    assert not same_commands(replay(path, PARAMS), recorded)  # the proportional band differs
+    proportional = fixed.model_copy(update={"band_ratio": 0.5})
+    assert not same_commands(replay(path, proportional), recorded)  # the band_ratio matters
 
 
 def test_unknown_signal_is_a_key_error(tmp_path: Path) -> None:
