@@ -102,11 +102,35 @@ def test_add_weight_tightens_after_each_step_of_coins_without_crushing_the_cup(
     _held_and_let_go_at_the_support(outcome, lift_mm=50.0)
     steps = int(outcome.details["mass_steps"])
     assert steps == 3 and outcome.details["tightened_steps"] == steps
-    for i in range(1, steps + 1):
+    for i in range(1, steps + 1):  # each lot closes the grasp by a tenth of a mm at least
         assert outcome.details[f"size_after_step{i}_mm"] < outcome.details[
-            f"size_before_step{i}_mm"]
+            f"size_before_step{i}_mm"] - 0.1
     assert outcome.peak_normal_n < objects.get("plastic_cup").crush_limit_n  # per fingertip
     assert outcome.mass_kg == pytest.approx(0.010)
+
+
+def _coins_in_lots_of(coins: int) -> Experiment:
+    """The cup experiment with ``coins`` coins (5 g each) per lot instead of four."""
+    def script(run: Run) -> None:
+        run.receive()
+        run.add_coins(steps=3, coins_per_step=coins, interval_s=2.5)
+        run.handover()
+    return replace(EXPERIMENTS["add_weight"], script=script)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("coins", [
+    2, 6,
+    # Measured limit: a lot of 40 g or more, landing at once, pulls the lightly held cup out
+    # of the grip within two frames, before the grasp can close (40 g: in 5 runs of 6; 60 g:
+    # in every run). Strict: reports a fix.
+    pytest.param(12, marks=pytest.mark.xfail(strict=True, reason="60 g at once drops the cup")),
+])
+def test_the_cup_is_held_and_answered_for_lighter_and_heavier_lots(
+        tmp_path: Path, coins: int) -> None:
+    outcome = _run("add_weight", tmp_path, _coins_in_lots_of(coins))
+    _held_and_let_go_at_the_support(outcome, lift_mm=50.0)
+    assert outcome.details["tightened_steps"] == 3
 
 
 def _shaken(run: Run) -> None:
