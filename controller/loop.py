@@ -339,12 +339,15 @@ class GraspLoop:
                           grasp_type)
         state, cmd = step(self._state, obs, self.params)
         posture = self._decoder.decode(cmd.grasp_type.value, cmd.grasp_size_m, self._latent)
-        sent = self._hand.command(posture.targets, self._speed)
-        written = time.monotonic()
+        # The new state is visible before the write goes out: whoever waits for the write (a
+        # lockstep simulation, then the script's mode checks) must see this cycle's mode, not
+        # the last one's, or the script's steps fall one frame later depending on timing.
         with self._lock:
             self._state, self._last = state, cmd
             if cmd.hold is None and self._pending == (request, grasp_type):
                 self._pending = (Request.NONE, None)
+        sent = self._hand.command(posture.targets, self._speed)
+        written = time.monotonic()
         if self._log is not None:  # stamped on the board's clock: simulated time at any speed
             stamp = frame.host_time_s if frame.board_time_s is None else frame.board_time_s
             self._log.write(stamp, obs, cmd, sent, written - frame.host_time_s)

@@ -122,8 +122,7 @@ def _coins_in_lots_of(coins: int) -> Experiment:
 @pytest.mark.parametrize("coins", [
     2, 6,
     # Measured limit: a lot of 40 g or more, landing at once, pulls the lightly held cup out
-    # of the grip within two frames, before the grasp can close (40 g: in 5 runs of 6; 60 g:
-    # in every run). Strict: reports a fix.
+    # of the grip within two frames, before the grasp can close. Strict: reports a fix.
     pytest.param(12, marks=pytest.mark.xfail(strict=True, reason="60 g at once drops the cup")),
 ])
 def test_the_cup_is_held_and_answered_for_lighter_and_heavier_lots(

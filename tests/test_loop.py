@@ -319,3 +319,36 @@ def test_a_fixed_arm_pose_must_be_a_rotation() -> None:
     for bad in ([[1, 0, 0], [0, 1, 0], [0, 0, -1]], np.eye(3) * 2, np.eye(2)):
         with pytest.raises(ValueError, match="rotation"):
             FixedArmPose(bad)
+
+
+class _WatchingHand:
+    """The real driver, noting the loop's last command at the moment each command goes out."""
+
+    def __init__(self, hand: RH8D) -> None:
+        self._hand = hand
+        self.loop: GraspLoop | None = None
+        self.at_write: list[Command | None] = []
+
+    def command(self, targets: dict[str, float], speed: float | None = None) -> object:
+        assert self.loop is not None
+        self.at_write.append(self.loop.last_command)
+        return self._hand.command(targets, speed)
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._hand, name)
+
+
+def test_each_cycle_is_published_before_its_write(rig: Rig, decoder: PostureDecoder) -> None:
+    """Whoever waits for the write (a lockstep simulation, then a script checking the mode)
+    must see that cycle's command: if the write went first, the script's next step would
+    fall one frame later or not, by thread timing (the experiments were not repeatable)."""
+    _, hand, sensors, _ = rig
+    watching = _WatchingHand(hand)
+    with GraspLoop(watching, sensors, decoder, FixedArmPose(),  # type: ignore[arg-type]
+                   params=PARAMS) as loop:
+        watching.loop = loop
+        loop.grasp("tripod")
+        seen: list[Command] = []
+        loop.run(max_cycles=5, until=_recorder(seen))
+    assert len(seen) == 5 and all(
+        at is cmd for at, cmd in zip(watching.at_write, seen, strict=True))
