@@ -63,6 +63,7 @@ def test_pick_and_place_holds_the_bottle_and_lets_go_on_the_table(tmp_path: Path
     run = read_run(outcome.log)
     assert len(run.commands) > 0.9 * outcome.sim_s / 0.02
     assert Path(outcome.plot).read_bytes()[:8] == PNG_MAGIC
+    assert outcome.details["unanswered_frames"] == 0  # lockstep held to the end, close included
     data = json.loads(outcome.to_json())
     for key in ("lifted", "lift_mm", "slip_mm", "dropped", "peak_normal_n", "mean_normal_n",
                 "released", "release_delay_s", "crushed", "wall_s"):

@@ -179,7 +179,12 @@ class VirtualRig:
         return self.sim.run_until(finished, max_s)
 
     def stop_controller(self) -> None:
-        """Stop the controller, frames still running (its thread waits for the next one)."""
+        """Stop the controller, frames still running (its thread waits for the next one).
+
+        One frame normally suffices: the controller answers it and sees the stop. Another
+        frame runs only if it has not closed ``LOCKSTEP_TIMEOUT_S`` later, since a frame
+        nobody answers costs that much wall time in the lockstep wait.
+        """
         controller, self.controller = self.controller, None
         if controller is None:
             return
@@ -194,6 +199,7 @@ class VirtualRig:
         closer.start()
         while closer.is_alive():
             self.sim.step_frame()
+            closer.join(LOCKSTEP_TIMEOUT_S)
         if error:
             raise error[0]
 

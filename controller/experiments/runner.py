@@ -252,6 +252,8 @@ def run_experiment(experiment: Experiment, config: RunConfig = RunConfig()) -> O
             rig.stop_controller()
         except STOPPED as err:
             error = error or f"{type(err).__name__}: {err}"
+        # Frames the simulation ran on without the controller's answer (lockstep timed out).
+        run.details["unanswered_frames"] = float(rig.sim.stats.lockstep_timeouts)
     plot = ""
     if log is not None and config.plot and recorder.stats.grasp_seen:
         from controller.plot import plot_run
