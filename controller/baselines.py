@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import fts3
-from controller.law import ACTIVE_FINGERS, GraspType, Mode
+from controller.law import ACTIVE_FINGERS, GraspType, Mode, band_error
 from controller.loop import HandLike, SensorsLike
 from controller.params import ControllerParams
 from rh8d.description import ACTUATOR_RANGES, FINGERS, FLEXION_ACTUATOR
@@ -135,12 +135,7 @@ class OpenLoopGrasp(_FrameLoop):
 def finger_force_error(normal_n: float, tangential_n: float, params: ControllerParams) -> float:
     """How far one finger's filtered normal force lies outside the band its own tangential
     load asks for, N: positive below ``f_min`` (flex), negative above ``f_max``, else 0."""
-    f_min, f_max = params.band(tangential_n)
-    if normal_n < f_min:
-        return f_min - normal_n
-    if normal_n > f_max:
-        return f_max - normal_n
-    return 0.0
+    return band_error(normal_n, *params.band(tangential_n))
 
 
 class PerFingerForce(_FrameLoop):

@@ -245,15 +245,25 @@ def _net_force_world(normal: list[float], tangential: list[list[float]],
             h20 * x + h21 * y + h22 * z)
 
 
-def _friction_load(net: Vector, gravity: Vector, carried: bool) -> float:
-    """|net|, less the part pointing against gravity while the object is not carried yet."""
+def _without_support_reaction(net: Vector, load_n: float, gravity: Vector) -> float:
+    """``load_n`` (= |net|), less the part of ``net`` pointing against gravity."""
     gx, gy, gz = gravity
     g = math.hypot(gx, gy, gz)
     along = (net[0] * gx + net[1] * gy + net[2] * gz) / g
-    if carried or along >= 0.0:
-        return math.hypot(*net)
+    if along >= 0.0:
+        return load_n
     return math.hypot(net[0] - along * gx / g, net[1] - along * gy / g,
                       net[2] - along * gz / g)
+
+
+def band_error(normal_n: float, f_min_n: float, f_max_n: float) -> float:
+    """How far a normal force lies outside the band, N: positive below ``f_min`` (squeeze
+    more), negative above ``f_max`` (squeeze less), 0 inside it (the deadband)."""
+    if normal_n < f_min_n:
+        return f_min_n - normal_n
+    if normal_n > f_max_n:
+        return f_max_n - normal_n
+    return 0.0
 
 
 def _angle(a: Vector, b: Vector) -> float:
@@ -297,9 +307,11 @@ def step(state: ControllerState, obs: Observation,
     n = len(active)
     fn = sum(readings[:n]) / n
     load_n = math.hypot(*net)
+    mode, count, carried = state.mode, state.support_count, state.carried_count
+    armed = carried >= params.carry_frames  # carried before this frame
     if params.force_model == "net_load":
-        carried_before = state.carried_count >= params.carry_frames
-        ft = _friction_load(net, params.gravity_world, carried_before) / n
+        ft = (load_n if armed else
+              _without_support_reaction(net, load_n, params.gravity_world)) / n
     else:
         tx, ty, tz = map(sum, zip(*[tangential[i] for i in active], strict=True))
         ft = math.hypot(tx / n, ty / n, tz / n)
@@ -309,8 +321,6 @@ def step(state: ControllerState, obs: Observation,
 
     angle = _angle(net, params.gravity_world)
     strong = load_n >= params.support_min_n
-    mode, count, carried = state.mode, state.support_count, state.carried_count
-    armed = carried >= params.carry_frames
     if mode is _GRASP:
         if not armed:
             count = 0
@@ -326,10 +336,7 @@ def step(state: ControllerState, obs: Observation,
 
     change = 0.0
     if mode is _GRASP:
-        if fn_hat < f_min:
-            change = -params.k_grasp_m_per_n * (f_min - fn_hat)
-        elif fn_hat > f_max:
-            change = params.k_grasp_m_per_n * (fn_hat - f_max)
+        change = -params.k_grasp_m_per_n * band_error(fn_hat, f_min, f_max)
     elif mode is _RELEASE:
         change = params.k_release_m_per_n * max(fn_hat, 0.0)
     size = state.grasp_size_m + min(max(change, -params.max_step_m), params.max_step_m)
