@@ -2,12 +2,20 @@
 
 Run: ``.venv/bin/python bench/bench_physics.py [--runs N] [--sim-seconds S]``.
 
-Cases, each timed over several runs (median and spread printed):
+Cases, each timed over several runs (median and spread printed). The first four run on
+the same world, the 380 g bottle held 10 cm over the table in a firm tripod grasp
+(contacts, elliptic cones and noslip at work), interleaved run by run and timed in this
+thread's CPU time, so their ratios hold on a busy machine:
 
+* ``bare mj_step, bottle held``: ``mujoco.mj_step`` alone, one call of ten steps a 20 ms
+  sensor frame: the reference the others are divided by;
+* ``physics alone, bottle held``: :meth:`World.step` frame by frame plus one pad-force
+  read per frame (what ``bench_full_stack.py`` calls physics alone);
+* ``physics + frame ramps``: the same, each frame also ramping the eight actuator targets
+  and the flange pose over the frame, as the servo plant and the arm script do in a run;
+* ``pad forces``: one :meth:`World.pad_forces` read after each frame's steps, fresh
+  (printed as microseconds per read);
 * ``physics, hand free``: the world stepping with the hand open in the air (no contacts);
-* ``physics, bottle held``: the 380 g bottle held 10 cm over the table in a firm tripod
-  grasp (contacts, elliptic cones and noslip at work), plus one pad-force read per 20 ms
-  sensor frame;
 * ``simulation frames, no host``: :class:`Simulation` at full speed, so also the virtual
   servos and the FTS3 board's line per frame, but no driver or controller on the ports;
 * ``simulation + drivers, lockstep``: the same with the RH8D and FTS3 drivers on both ptys
@@ -15,8 +23,8 @@ Cases, each timed over several runs (median and spread printed):
   write (SYNC_WRITE, the squeeze moving by +-0.004 rad), the frames waiting for it: the
   full stack's port and emulator work without the controller's law and decoder.
 
-The full stack with the controller is measured by the experiments. The process is pinned
-to one core where the OS allows it.
+The full stack with the controller is measured by the experiments and
+``bench_full_stack.py``. The process is pinned to one core where the OS allows it.
 """
 
 from __future__ import annotations
@@ -29,10 +37,12 @@ import threading
 import time
 from collections.abc import Callable
 
+import mujoco
 import numpy as np
 
 from experiments.scripted import scripted_grasp
 from fts3 import FTS3, FTS3TimeoutError, StaleStreamError
+from handsim.physics import PhysicsWorld
 from handsim.simulation import Simulation
 from handsim.world import TIMESTEP_S, World
 from rh8d.calibration import Calibration
@@ -52,6 +62,80 @@ def realtime_factor(run: Callable[[float], None], sim_seconds: float) -> float:
     return sim_seconds / (time.perf_counter() - start)
 
 
+def cpu_factor(run: Callable[[int], None], frames: int) -> float:
+    """Simulated seconds per CPU second of this thread for ``run(frames)``."""
+    start = time.thread_time()
+    run(frames)
+    return frames * FRAME_STEPS * TIMESTEP_S / (time.thread_time() - start)
+
+
+def physics_cases(world: World) -> dict[str, Callable[[int], None]]:
+    """The frame loops timed against bare ``mj_step`` on ``world``: each runs ``frames``."""
+    m, d = world.model, world.data
+    targets, flange = world.actuator_targets(), world.flange_target()
+    frame_s = FRAME_STEPS * TIMESTEP_S
+
+    def bare(frames: int) -> None:
+        for _ in range(frames):
+            mujoco.mj_step(m, d, nstep=FRAME_STEPS)
+
+    def alone(frames: int) -> None:
+        for _ in range(frames):
+            world.step(FRAME_STEPS)
+            world.pad_forces()
+
+    def ramped(frames: int) -> None:
+        for i in range(frames):
+            wiggle = 1e-4 if i % 2 else -1e-4  # a new target every frame, as a host writes
+            world.set_actuator_targets(targets + wiggle, ramp_s=frame_s)
+            world.set_flange_pose(flange.pos + np.array([0.0, 0.0, wiggle * 0.1]), flange.quat,
+                                  ramp_s=frame_s)
+            world.step(FRAME_STEPS)
+            world.pad_forces()
+        world.set_actuator_targets(targets)
+        world.set_flange_pose(flange.pos, flange.quat)
+
+    return {"bare mj_step, bottle held": bare, "physics alone, bottle held": alone,
+            "physics + frame ramps": ramped}
+
+
+def time_pad_forces(world: World, frames: int) -> float:
+    """Microseconds of CPU per fresh :meth:`World.pad_forces` read (the frame's steps first)."""
+    spent = 0.0
+    for _ in range(frames):
+        world.step(FRAME_STEPS)
+        start = time.thread_time()
+        world.pad_forces()
+        spent += time.thread_time() - start
+    return spent / frames * 1e6
+
+
+def compare_physics(world: World, runs: int, sim_seconds: float) -> None:
+    """Time the physics cases interleaved, each run in alternating order, and print them
+    with their speed relative to bare ``mj_step`` (median of the per-run ratios)."""
+    cases = physics_cases(world)
+    frames = round(sim_seconds / (FRAME_STEPS * TIMESTEP_S))
+    for run in cases.values():
+        run(10)  # warm up
+    factors: dict[str, list[float]] = {name: [] for name in cases}
+    pads: list[float] = []
+    for r in range(runs):
+        names = list(cases) if r % 2 == 0 else list(reversed(cases))
+        for name in names:
+            factors[name].append(cpu_factor(cases[name], frames))
+        pads.append(time_pad_forces(world, frames // 4))
+    bare = factors["bare mj_step, bottle held"]
+    print(f"{'case (CPU time, interleaved)':32s} {'median':>10s} {'min':>8s} {'max':>8s} "
+          f"{'x bare':>7s} {'us/frame':>9s}")
+    for name, values in factors.items():
+        ratio = statistics.median(v / b for v, b in zip(values, bare, strict=True))
+        per_frame = FRAME_STEPS * TIMESTEP_S / statistics.median(values) * 1e6
+        print(f"{name:32s} {statistics.median(values):9.1f}x {min(values):7.1f}x "
+              f"{max(values):7.1f}x {ratio:7.3f} {per_frame:9.0f}")
+    print(f"{'pad forces, one fresh read':32s} {statistics.median(pads):9.1f} us "
+          f"(min {min(pads):.1f}, max {max(pads):.1f})")
+
+
 def held_bottle() -> World:
     """A world with the bottle in a firm tripod grasp, lifted 10 cm in a second."""
     world = World("bottle")
@@ -62,7 +146,7 @@ def held_bottle() -> World:
     return world
 
 
-def squeeze_goals(world: World) -> np.ndarray:
+def squeeze_goals(world: PhysicsWorld) -> np.ndarray:
     """Where the servos hold the grasp: the fingers ``SQUEEZE_RAD`` past where they are."""
     goals: np.ndarray = world.actuator_positions() + np.where(np.arange(8) >= 4, SQUEEZE_RAD, 0.0)
     return goals
@@ -116,11 +200,7 @@ def main() -> None:
         free.step(round(seconds / TIMESTEP_S))
 
     held = held_bottle()
-
-    def run_held(seconds: float) -> None:
-        for _ in range(round(seconds / 0.02)):
-            held.step(FRAME_STEPS)
-            held.pad_forces()
+    compare_physics(held, args.runs, args.sim_seconds)
 
     sim = Simulation(held, speed=math.inf)
     lockstep = Simulation(held_bottle(), speed=math.inf, lockstep=True, lockstep_timeout_s=0.5)
@@ -137,11 +217,10 @@ def main() -> None:
 
     cases: list[tuple[str, Callable[[float], None], Callable[[], None] | None]] = [
         ("physics, hand free", run_free, None),
-        ("physics, bottle held", run_held, None),
         ("simulation frames, no host", sim.run, servos_hold),
         ("simulation + drivers, lockstep", lockstep.run, lambda: host.append(Host(lockstep))),
     ]
-    print(f"{'case':32s} {'median':>10s} {'min':>8s} {'max':>8s}  (sim s per wall s, "
+    print(f"\n{'case (wall time)':32s} {'median':>10s} {'min':>8s} {'max':>8s}  (sim s per wall s, "
           f"{args.runs} runs of {args.sim_seconds:g} s)")
     try:
         for name, run, setup in cases:
