@@ -33,12 +33,13 @@ A grasp in a few lines (``rh8d sim`` or a real hand; ``rh8d plot run.mcap`` draw
 
 from __future__ import annotations
 
+import contextlib
 import math
 import statistics
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -253,24 +254,40 @@ class GraspLoop:
         Raises :class:`LoopStopped` on a fault, after putting the hand in its safe state.
         Calling it again resumes (the first frame after a pause is held as stale).
         """
-        if not self._running.acquire(blocking=False):
-            raise RuntimeError("the loop is already running in another thread")
         done = 0
-        try:
-            if self._frames_at_start is None:
-                self._begin()
+        with self._in_this_thread():
             while not self._stop.is_set() and (max_cycles is None or done < max_cycles):
                 cmd = self._cycle()
                 done += 1
                 if until is not None and until(cmd):
                     break
+        return self.stats()
+
+    def cycle(self) -> Command:
+        """One cycle in this thread: the next reading in, its SYNC_WRITE out; the command.
+
+        What :meth:`run` repeats, for a host that owns the thread, e.g. a lockstep
+        simulation answering each of its frames at once. Raises :class:`LoopStopped` like
+        ``run``.
+        """
+        with self._in_this_thread():
+            return self._cycle()
+
+    @contextlib.contextmanager
+    def _in_this_thread(self) -> Iterator[None]:
+        """Cycles may run here (no other thread runs them); faults become LoopStopped."""
+        if not self._running.acquire(blocking=False):
+            raise RuntimeError("the loop is already running in another thread")
+        try:
+            if self._frames_at_start is None:
+                self._begin()
+            yield
         except LoopStopped:
             raise
         except self._faults as err:  # a port went away
             raise LoopStopped(f"grasp loop stopped, hand holds its last posture: {err}") from err
         finally:
             self._running.release()
-        return self.stats()
 
     def _begin(self) -> None:
         counts = self._sensors.counts()

@@ -5,6 +5,11 @@ never blocked by the serial line; it only waits when it asks to (``wait_frame``,
 ``frames``, a command waiting for its ``#OK``). All shared state sits behind one
 condition variable.
 
+With ``reader_thread=False`` there is no thread: each call first parses what has arrived,
+and a call that waits reads the port itself, in the caller's thread. That is for a program
+that does everything in one thread, such as a lockstep simulation on an in-process line
+(:mod:`seriallink.memory`), where a thread hop per frame would cost more than the frame.
+
 A port opened by name is locked for this driver alone (:func:`seriallink.open_port`). When
 the link fails (the board unplugged, its pty closed) the reader logs it once and stops, the
 port is closed, and every later call raises :class:`fts3.errors.LinkLostError` at once
@@ -93,6 +98,7 @@ class FTS3:
         period_s: float = 0.02,
         queue_size: int = 1024,
         command_timeout_s: float = 0.5,
+        reader_thread: bool = True,
     ) -> None:
         if not (stale_after_s > 0 and period_s > 0 and queue_size >= 1 and command_timeout_s > 0):
             raise ValueError(
@@ -129,7 +135,9 @@ class FTS3:
         self._error: BaseException | None = None
         self._closed = False
         self._opened_at = time.monotonic()
-        self._reader = self._start_reader()
+        self._threaded = reader_thread
+        self._parser = self._new_parser()
+        self._reader = self._start_reader() if reader_thread else None
 
     # -- frames ---------------------------------------------------------------------------
 
@@ -139,6 +147,7 @@ class FTS3:
         Raises LinkLostError (or FTS3Error) once the link is lost or the reader failed.
         """
         with self._cond:
+            self._catch_up()
             self._check_reader()
             return self._latest
 
@@ -160,6 +169,7 @@ class FTS3:
             raise ValueError(f"timeout must be >= 0 seconds, got {timeout}")
         deadline = time.monotonic() + timeout
         with self._cond:
+            self._catch_up()
             while True:
                 stale_at = self._check_stream()
                 if self._count > self._waited:
@@ -169,7 +179,7 @@ class FTS3:
                 now = time.monotonic()
                 if now >= deadline:
                     raise FTS3TimeoutError(f"no new FTS3 frame within {timeout:.3f} s")
-                self._cond.wait(min(deadline, stale_at) - now)
+                self._await(min(deadline, stale_at) - now)
 
     def frames(self) -> Iterator[ForceFrame]:
         """Every frame from now on, in order; ends when the driver closes.
@@ -189,11 +199,12 @@ class FTS3:
         try:
             while True:
                 with self._cond:
+                    self._catch_up()
                     while self._consumer == consumer and not self._queue:
                         if self._closed:
                             return
                         stale_at = self._check_stream()
-                        self._cond.wait(stale_at - time.monotonic())
+                        self._await(stale_at - time.monotonic())
                     if self._consumer != consumer:
                         return
                     frame = self._queue.popleft()
@@ -246,12 +257,13 @@ class FTS3:
         with self._cond:
             if self._tare_frames is not None:
                 raise FTS3Error("a software tare is already running")
+            self._catch_up()  # what arrived before the call does not count
             collected: list[ForceFrame] = []
             self._tare_frames = collected
             try:
                 while len(collected) < n_frames:
                     stale_at = self._check_stream()
-                    self._cond.wait(stale_at - time.monotonic())
+                    self._await(stale_at - time.monotonic())
             finally:
                 self._tare_frames = None
             self._tare = tare_offsets(collected[:n_frames])
@@ -306,6 +318,7 @@ class FTS3:
         what = line.strip().decode("ascii")
         with self._command_lock:
             with self._cond:
+                self._catch_up()
                 self._check_reader()
                 self._replies.clear()
             with self._io:
@@ -321,7 +334,7 @@ class FTS3:
                         raise FTS3TimeoutError(
                             f"no reply to {what!r} within {self.command_timeout_s:.3f} s"
                         )
-                    self._cond.wait(remaining)
+                    self._await(remaining)
                 reply = self._replies.popleft()
         if not reply.ok:
             raise CommandError(f"the board refused {what!r}: {reply.text}")
@@ -333,6 +346,8 @@ class FTS3:
     def stats(self) -> FTS3Stats:
         """A consistent snapshot of the counters, the measured rate and the staleness."""
         with self._cond:
+            if self._error is None and not self._closed:
+                self._catch_up()
             now = time.monotonic()
             span = self._receipts[-1] - self._receipts[0] if len(self._receipts) > 1 else 0.0
             return FTS3Stats(
@@ -352,17 +367,45 @@ class FTS3:
 
     # -- reader ---------------------------------------------------------------------------
 
+    def _new_parser(self) -> FrameParser:
+        return FrameParser(
+            max_abs_n=self.settings.max_abs_n, max_line_bytes=self.settings.max_line_bytes
+        )
+
     def _start_reader(self) -> Worker:
         """A reader thread over the present link, with a fresh parser and its own stop flag.
 
         The loop hands every error to the waiters itself, so nothing is left to re-raise.
         """
-        link = self._link
-        parser = FrameParser(
-            max_abs_n=self.settings.max_abs_n, max_line_bytes=self.settings.max_line_bytes
-        )
+        link, parser = self._link, self._new_parser()
         return Worker(lambda stop: self._read_loop(link, parser, stop), name="fts3-reader",
                       keep_error=False).start()
+
+    def _await(self, timeout: float) -> None:
+        """Wait up to ``timeout`` s for news (call under the condition): for the reader
+        thread's notification, or, without one, by reading the port in this thread."""
+        if self._threaded:
+            self._cond.wait(timeout)
+        elif self._error is None and not self._closed:
+            self._read_port(time.monotonic() + max(0.0, timeout))
+
+    def _catch_up(self) -> None:
+        """Without a reader thread: parse what has arrived (call under the condition)."""
+        if not self._threaded and self._error is None and not self._closed:
+            self._read_port(None)
+
+    def _read_port(self, deadline: float | None) -> None:
+        """One read in the caller's thread (waiting until ``deadline``; None: what is
+        waiting), parsed; a lost link is recorded as the reader thread would record it."""
+        try:
+            data = self._link.read_waiting() if deadline is None else self._link.read(deadline)
+        except LinkLostError as error:
+            _log.error("FTS3 link lost: %s", error)
+            self._error = error
+            self._release_port()
+            return
+        if data:
+            self._handle(self._parser.feed(data, time.monotonic()))
 
     def _read_loop(self, link: Link, parser: FrameParser, stop: threading.Event) -> None:
         """Feed the parser whatever arrives until stopped; on a lost link record it, say it
@@ -454,7 +497,8 @@ class FTS3:
                     self._error = LINK_ERRORS.lost(
                         f"{self._port_name} is being reopened", self._port_name)
                 self._cond.notify_all()
-            self._reader.stop()
+            if self._reader is not None:
+                self._reader.stop()
             self._release_port()
             handle = _open(self._port_name, self._baudrate)
             with self._cond:
@@ -463,7 +507,9 @@ class FTS3:
                 self._waited = self._count
                 self._opened_at = time.monotonic()
                 self._error = None
-                self._reader = self._start_reader()
+                self._parser = self._new_parser()
+                if self._threaded:
+                    self._reader = self._start_reader()
 
     def close(self) -> None:
         """Stop the reader and, if this driver opened the port, close it. Idempotent."""
@@ -472,7 +518,8 @@ class FTS3:
                 return
             self._closed = True
             self._cond.notify_all()
-        self._reader.stop()
+        if self._reader is not None:
+            self._reader.stop()
         self._release_port()
 
     def __enter__(self) -> FTS3:
@@ -490,7 +537,7 @@ class FTS3:
 def _open(port: str, baudrate: int) -> Any:
     """Open a port name or pyserial URL at ``baudrate`` for this driver alone, asking FTDI
     for 1 ms latency, and drop what arrived before."""
-    handle = open_port(port, baudrate=baudrate, timeout=_READ_TIMEOUT_S, errors=LINK_ERRORS)
+    handle: Any = open_port(port, baudrate=baudrate, timeout=_READ_TIMEOUT_S, errors=LINK_ERRORS)
     try:
         handle.set_low_latency_mode(True)
     except (AttributeError, OSError, ValueError) as error:

@@ -1,6 +1,9 @@
 """The emulated FTS3 sensor board: streams data lines on its own pty and obeys its commands.
 
-``VirtualFTS3Board`` speaks the exact wire format of :mod:`fts3.codec` on a pty.
+``VirtualFTS3Board`` speaks the exact wire format of :mod:`fts3.codec` on a pty, or in process
+(``transport="memory"``, :mod:`seriallink.memory`): there no thread serves the commands, each
+is answered in the host's thread as it writes it, and ``emit`` puts its line straight into the
+host's input.
 
 Two clocks: ``paced=True`` (default) streams on a timer thread that sleeps to deadlines
 (frame k leaves at start + k * period, so there is no drift), ``paced=False`` sends a line
@@ -24,8 +27,6 @@ cable; :meth:`replug` serves a new pty, at the same ``path`` when the board was 
 
 from __future__ import annotations
 
-import os
-import select
 import threading
 import time
 from collections.abc import Callable
@@ -38,7 +39,7 @@ import numpy.typing as npt
 from fts3.codec import LineSplitter, format_frame, format_text_line, parse_command
 from fts3.errors import CommandSyntaxError
 from fts3.frames import N_SENSORS, Command, CommandName, FloatArray
-from seriallink.pty import PtyEndpoint
+from seriallink.endpoint import DeviceEndpoint, Transport, make_endpoint
 from seriallink.worker import Worker
 
 ForceSource = Callable[[float], npt.ArrayLike]
@@ -123,6 +124,7 @@ class VirtualFTS3Board:
         version: str = "FTS3 virtual board 1.0",
         terminator: bytes = b"\r\n",
         stable_path: str | None = None,
+        transport: Transport = "pty",
     ) -> None:
         if not period_s >= 0.02:  # NaN too: it would stream without pause
             raise ValueError(f"the FTS3 period is at least 0.02 s, got {period_s}")
@@ -157,11 +159,14 @@ class VirtualFTS3Board:
         self.lines_lost_to_overflow = 0
         self.lines_lost_unplugged = 0
         self._stable_path = stable_path
-        self._endpoint: PtyEndpoint | None = self._plug_in()
+        self._transport: Transport = transport
+        self._commands = LineSplitter()  # the in-process line's (the thread keeps its own)
+        self._endpoint: DeviceEndpoint | None = self._plug_in()
         self.path: str = self._endpoint.path
         self._t0 = time.monotonic()
         self._stop = threading.Event()  # closing: both threads end, nothing is sent
         self._workers: list[Worker] = []
+        self._started = False
 
     # -- configuration --------------------------------------------------------------------
 
@@ -332,8 +337,7 @@ class VirtualFTS3Board:
                     time.sleep(0.001)
                 self.unplug()
                 return False
-            _, writable, _ = select.select([], [endpoint.fileno()], [], 0)
-            if not writable:
+            if not endpoint.writable():
                 self.lines_lost_to_overflow += 1
                 return False
             endpoint.write(data)
@@ -341,10 +345,11 @@ class VirtualFTS3Board:
 
     # -- plugging -------------------------------------------------------------------------
 
-    def _plug_in(self) -> PtyEndpoint:
-        endpoint = PtyEndpoint(self._stable_path)
-        os.set_blocking(endpoint.fileno(), False)
-        return endpoint
+    def _plug_in(self) -> DeviceEndpoint:
+        if self._transport == "pty":
+            return make_endpoint("pty", self._stable_path)
+        self._commands = LineSplitter()  # plugged in again: no half command from before
+        return make_endpoint("memory", self._stable_path, receiver=self._receive)
 
     def unplug(self) -> None:
         """Pull the cable now: the pty closes, the client's reads and writes fail, lines the
@@ -375,9 +380,19 @@ class VirtualFTS3Board:
             if endpoint is not served:  # plugged in again: no half command from before
                 lines, served = LineSplitter(), endpoint
             data = endpoint.read(timeout=_COMMAND_POLL_S)
-            for line in lines.feed(data) if data else []:
-                if isinstance(line, bytes) and line.strip():
-                    self._send(format_text_line(self._answer(line), self._terminator))
+            if data:
+                self._obey(lines, data)
+
+    def _receive(self, data: bytes) -> None:
+        """The in-process line: a host write, answered now in the host's thread."""
+        if not self._stop.is_set():
+            self._obey(self._commands, data)
+
+    def _obey(self, lines: LineSplitter, data: bytes) -> None:
+        """Answer every whole command line in ``data``."""
+        for line in lines.feed(data):
+            if isinstance(line, bytes) and line.strip():
+                self._send(format_text_line(self._answer(line), self._terminator))
 
     def _answer(self, line: bytes) -> str:
         try:
@@ -416,9 +431,12 @@ class VirtualFTS3Board:
     # -- lifetime -------------------------------------------------------------------------
 
     def start(self) -> VirtualFTS3Board:
-        """Start serving commands and, when paced, streaming. Idempotent."""
-        if not self._workers:
-            targets = [self._serve_commands] + ([self._stream] if self._paced else [])
+        """Start serving commands (a thread on a pty; in process they are answered as they
+        come) and, when paced, streaming. Idempotent."""
+        if not self._started:
+            self._started = True
+            targets = [self._serve_commands] if self._transport == "pty" else []
+            targets += [self._stream] if self._paced else []
             self._t0 = time.monotonic()
             for target in targets:
                 worker = Worker(target, name="virtual-fts3", stop=self._stop, keep_error=False)

@@ -1,6 +1,7 @@
 """The virtual RH8D as one product: servo bus, main board, actuators, plant, clock and FTS3 board.
 
-``VirtualHand`` is an emulated RH8D on ptys, in-process (a context manager) or as a process.
+``VirtualHand`` is an emulated RH8D on ptys (or, with ``transport="memory"``, on in-process
+lines, :mod:`seriallink.memory`), in-process (a context manager) or as a process.
 
 ::
 
@@ -54,6 +55,7 @@ from rh8d.description import ACTUATORS, MAIN_BOARD_ID, Side, hand_ids
 from rh8d.emulator.firmware import ActuatorFirmware, Firmware
 from rh8d.emulator.plant import KinematicPlant, ServoPlant
 from rh8d.emulator.servo_bus import NO_FAULTS, BusStats, Faults, ServoBus
+from seriallink.endpoint import Transport
 from seriallink.worker import Worker
 
 if TYPE_CHECKING:
@@ -92,6 +94,7 @@ class VirtualHand:
         baudrate: int = 1_000_000,
         tick_s: float = TICK_S,
         stable_path: str | None = None,
+        transport: Transport = "pty",
     ) -> None:
         if side not in MAIN_BOARD_ID:
             raise ValueError(f"side must be 'right' or 'left', got {side!r}")
@@ -106,9 +109,9 @@ class VirtualHand:
         ]
         self._devices = {d.id: d for d in (self.main_board, *self.actuators)}
         self._bus = ServoBus(list(self._devices.values()), baudrate=baudrate, paced=paced,
-                             faults=faults, stable_path=stable_path)
+                             faults=faults, stable_path=stable_path, transport=transport)
         try:
-            self.board: VirtualFTS3Board | None = _start_board() if sensors else None
+            self.board: VirtualFTS3Board | None = _start_board(transport) if sensors else None
         except BaseException:
             self._bus.close()
             raise
@@ -235,11 +238,11 @@ class VirtualHand:
         self.close()
 
 
-def _start_board() -> VirtualFTS3Board:
+def _start_board(transport: Transport) -> VirtualFTS3Board:
     """The FTS3 board, imported only when wanted (it pulls in the fts3 codec)."""
     from fts3.emulator import VirtualFTS3Board
 
-    board = VirtualFTS3Board()
+    board = VirtualFTS3Board(transport=transport)
     board.start()
     return board
 

@@ -275,9 +275,13 @@ class Exchanger:
             self._quarantine()
 
     def _sleep_then_fill(self, wake: Wake, deadline: float, id: int) -> None:
-        """Sleep until ``wake.due`` (never past ``deadline``), then take what has come."""
+        """Sleep until ``wake.due`` (never past ``deadline``), then take what has come; no
+        sleep if it has come already (a line faster than a wire, e.g. in process)."""
+        waiting = self.link.read_waiting()
+        self._rx += waiting
+        self._got += len(waiting)
         pause = min(wake.due, deadline) - time.monotonic()
-        if pause > 0:
+        if pause > 0 and len(self._rx) < wake.size:
             time.sleep(pause)
         self._fill(wake.size, 0, deadline, id)
 

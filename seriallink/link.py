@@ -6,8 +6,9 @@ A pyserial port on a POSIX system is driven through its file descriptor: one ``s
 the time left to a deadline, then one ``os.read`` of whatever has arrived; ``tcflush`` to
 drop stale input; ``os.write``. Nothing reconfigures the port (pyserial's ``timeout`` setter
 is a ``tcsetattr`` each time), and a read takes every byte that is in, so a burst costs one
-wake-up. Any other port (a pyserial URL such as ``loop://``) goes through its pyserial
-methods, its ``timeout`` set to the time left before each read.
+wake-up. Any other port (a pyserial URL such as ``loop://``, an in-process line of
+:mod:`seriallink.memory`) goes through its pyserial methods, its ``timeout`` set to the time
+left before each read, which also takes every byte that came with the first.
 
 Any OS, termios or pyserial error, and a port that reports data to read but yields none (what
 a pulled USB adapter or a closed pty does), raises the family's ``lost`` error with the
@@ -80,7 +81,9 @@ class Link:
             if not self._posix:
                 port = self.port
                 port.timeout = left
-                return bytes(port.read(max(1, port.in_waiting)))
+                data = bytes(port.read(max(1, port.in_waiting)))
+                waiting = port.in_waiting if data else 0  # what came with the first byte
+                return data + bytes(port.read(waiting)) if waiting else data
             if not select.select([self._fd()], [], [], left)[0]:
                 return b""
             return self._read_fd(eof_is_loss=True)

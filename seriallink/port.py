@@ -1,6 +1,7 @@
 """Opening a serial port for one client only, with every way it can fail as a typed error.
 
-``open_port``: a device path opened with an OS-level exclusive lock, or a pyserial URL as is.
+``open_port``: a device path opened with an OS-level exclusive lock, an in-process ``mem://``
+line (:mod:`seriallink.memory`), or a pyserial URL as is.
 
 The lock is pyserial's ``exclusive=True`` (``flock(LOCK_EX | LOCK_NB)`` on the device), so a
 second client of the same port, in this process or another, fails at once with
@@ -20,6 +21,7 @@ from pathlib import Path
 
 import serial
 
+from seriallink import memory
 from seriallink.errors import DEFAULT_ERRORS, ErrorFamily, PortError
 
 _NOT_FOUND = {errno.ENOENT, errno.ENODEV, errno.ENXIO, errno.ENOTDIR}
@@ -36,15 +38,19 @@ def open_port(
     timeout: float | None,
     exclusive: bool = True,
     errors: ErrorFamily = DEFAULT_ERRORS,
-) -> serial.SerialBase:
+) -> serial.SerialBase | memory.MemoryPort:
     """Open ``url`` (a device path, or a pyserial URL such as ``loop://``) at ``baudrate``.
 
     A device path is locked for this client when ``exclusive``. Failures raise the classes of
     ``errors`` (not found, permission, not a serial port, busy, other), the OS error as the
-    ``__cause__``. A baud rate that is not a positive integer is a ValueError.
+    ``__cause__``. A baud rate that is not a positive integer is a ValueError. A ``mem://``
+    name is an in-process line, exclusive the same way.
     """
     if isinstance(baudrate, bool) or not isinstance(baudrate, int) or baudrate <= 0:
         raise ValueError(f"baudrate must be a positive integer, got {baudrate!r}")
+    if memory.is_memory_port(url):
+        return memory.connect(url, baudrate=baudrate, timeout=timeout,
+                              exclusive=exclusive, errors=errors)
     try:
         if "://" in url:
             return serial.serial_for_url(url, baudrate=baudrate, timeout=timeout)

@@ -23,15 +23,23 @@ import termios
 import threading
 import tty
 
+from seriallink.timing import sleep_until
+
 _WRITE_WAIT_S = 0.1
 
 
 class PtyEndpoint:
-    """Device side of a pty; ``path`` is the port name to hand to a driver."""
+    """Device side of a pty; ``path`` is the port name to hand to a driver.
 
-    def __init__(self, link: str | None = None) -> None:
+    ``nonblocking``: writes never block on a full pty (they wait for room in short slices,
+    which is what an emulator that must go on serving wants).
+    """
+
+    def __init__(self, link: str | None = None, *, nonblocking: bool = False) -> None:
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave, termios.TCSANOW)
+        if nonblocking:
+            os.set_blocking(self._master, False)
         self.tty: str = os.ttyname(self._slave)
         self._wake_r, self._wake_w = os.pipe()
         self._read_lock = threading.Lock()
@@ -66,8 +74,13 @@ class PtyEndpoint:
             except OSError:
                 return b""
 
-    def write(self, data: bytes) -> None:
-        """Send bytes to the client, all of them (the rest is dropped if it closes meanwhile)."""
+    def write(self, data: bytes, at: float | None = None) -> None:
+        """Send bytes to the client, all of them (the rest is dropped if it closes meanwhile).
+
+        ``at``: not before this ``time.perf_counter()`` (the caller sleeps until then).
+        """
+        if at is not None:
+            sleep_until(at)
         view = memoryview(data)
         with self._write_lock:
             while view and not self._closed:
@@ -77,6 +90,12 @@ class PtyEndpoint:
                     select.select([], [self._master], [], _WRITE_WAIT_S)
                     continue
                 view = view[written:]
+
+    def writable(self) -> bool:
+        """Whether a write would not have to wait (the client has left room in the pty)."""
+        if self._closed:
+            return False
+        return bool(select.select([], [self._master], [], 0)[1])
 
     def unread_by_client(self) -> int:
         """Bytes written to the client that it has not read yet."""

@@ -28,10 +28,14 @@ byte: behind an FTDI adapter a host gets bytes in USB transfers anyway, so only 
 reply is in is modelled. No byte comes earlier than on a wire (on one, a reply's first bytes
 could be seen up to its length sooner); the adapter's own latency is not added.
 
-Waiting is tuned for wake-up latency, which is most of what the emulator adds to a cycle: a
-long sleep lets an idle CPU drop into a deep state, so the thread sleeps in slices of at most
-:data:`SLICE_S` (its timer slack at 1 ns) and spins the last :data:`SPIN_S` before a deadline
-(measurements: docs/TUNING.md).
+Waiting is tuned for wake-up latency, which is most of what the emulator adds to a cycle: the
+thread sleeps to each deadline with :func:`seriallink.timing.sleep_until` (its timer slack at
+1 ns; measurements: docs/TUNING.md).
+
+Two transports (``transport``): on a pty (default) the bus thread reads the host's bytes; in
+process (``"memory"``, :mod:`seriallink.memory`) there is no thread: each host write is
+answered in the writer's thread before the write returns, and a reply's wire time (paced, or
+late by a fault) is stamped on its bytes instead of slept, so the host still sees it only then.
 
 :meth:`ServoBus.unplug` closes the pty as a pulled cable would (the host's reads and writes
 fail), :meth:`ServoBus.replug` serves a new one (at the same path with ``stable_path``, a
@@ -52,13 +56,9 @@ For lockstep simulation the bus counts packets that wrote a goal position
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import logging
 import math
-import os
 import random
-import sys
 import threading
 import time
 from collections.abc import Iterable, Sequence
@@ -80,22 +80,17 @@ from rh8d.protocol import (
     parse_sync_read_params,
     parse_sync_write_params,
 )
-from seriallink.pty import PtyEndpoint
+from seriallink.endpoint import DeviceEndpoint, Transport, make_endpoint
+from seriallink.timing import precise_timers, sleep_until
 from seriallink.worker import Worker
+
+__all__ = ["BITS_PER_BYTE", "NO_FAULTS", "BusStats", "Faults", "ServoBus", "sleep_until"]
 
 log = logging.getLogger(__name__)
 
 BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
-#: The longest busy-wait before a reply's deadline, after a sleep that ends this early.
-SPIN_S = 20e-6
-#: The longest sleep on the way to a deadline: short enough that the CPU stays in a shallow
-#: idle state, which it leaves in microseconds.
-SLICE_S = 150e-6
-#: Waits longer than this start with one plain sleep that ends half of it early (saving slices).
-_LONG_WAIT_S = 0.002
 _PACKET_OVERHEAD = 10  # header 4, id 1, length 2, instruction 1, CRC 2
 _POLL_S = 0.05  # how often an idle thread checks whether it should stop
-_PR_SET_TIMERSLACK = 29
 
 
 @dataclass(frozen=True)
@@ -146,33 +141,8 @@ class BusStats:
     duplicated_replies: int = 0
 
 
-def _precise_timers() -> None:
-    """Let this thread's sleeps end within microseconds of their deadline (Linux)."""
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None).prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0)
-
-
-def sleep_until(deadline: float) -> None:
-    """Return once ``time.perf_counter()`` has reached ``deadline`` (never before it).
-
-    Sleeps of at most SLICE_S (after one plain sleep to ``_LONG_WAIT_S / 2`` before a far
-    deadline), then a spin of at most SPIN_S: a long sleep's wake-up can come over 100 us late.
-    """
-    clock = time.perf_counter
-    remaining = deadline - clock()
-    if remaining > _LONG_WAIT_S:
-        time.sleep(remaining - _LONG_WAIT_S / 2)
-        remaining = deadline - clock()
-    while remaining > SPIN_S:
-        time.sleep(min(remaining - SPIN_S, SLICE_S))
-        remaining = deadline - clock()
-    while clock() < deadline:
-        pass
-
-
 class ServoBus:
-    """Serves ``devices`` on a new pty (``path``) from :meth:`start` until :meth:`close`."""
+    """Serves ``devices`` on a new port (``path``) from :meth:`start` until :meth:`close`."""
 
     def __init__(
         self,
@@ -182,6 +152,7 @@ class ServoBus:
         paced: bool = True,
         faults: Faults = NO_FAULTS,
         stable_path: str | None = None,
+        transport: Transport = "pty",
     ) -> None:
         if not baudrate > 0:  # NaN too
             raise ValueError(f"baudrate must be positive, got {baudrate}")
@@ -191,8 +162,10 @@ class ServoBus:
         self.paced = paced
         self.stats = BusStats()
         self._stable_path = stable_path
+        self._transport: Transport = transport
+        self._decoder = Decoder()  # the in-process line's (the thread keeps its own)
         self._plug_lock = threading.Lock()
-        self._endpoint: PtyEndpoint | None = self._plug_in()
+        self._endpoint: DeviceEndpoint | None = self._plug_in()
         self._serving = self._endpoint  # where the request being answered came from
         self.path: str = self._endpoint.path
         self.set_faults(faults)
@@ -213,8 +186,10 @@ class ServoBus:
         self._timing_rng = random.Random(f"timing {faults.seed}")
 
     def start(self) -> None:
-        """Start serving in the bus thread (once: RuntimeError the second time)."""
-        self._worker.start()
+        """Start serving: the bus thread on a pty (once: RuntimeError the second time); in
+        process the line is served from the start, in the host's thread."""
+        if self._transport == "pty":
+            self._worker.start()
 
     def close(self) -> None:
         """Stop the thread (within its poll period) and close the pty."""
@@ -240,10 +215,11 @@ class ServoBus:
                 self.path = self._endpoint.path
             return self.path
 
-    def _plug_in(self) -> PtyEndpoint:
-        endpoint = PtyEndpoint(self._stable_path)
-        os.set_blocking(endpoint.fileno(), False)
-        return endpoint
+    def _plug_in(self) -> DeviceEndpoint:
+        if self._transport == "pty":
+            return make_endpoint("pty", self._stable_path)
+        self._decoder = Decoder()  # plugged in again: no half packet from before
+        return make_endpoint("memory", self._stable_path, receiver=self._receive)
 
     @property
     def goal_writes(self) -> int:
@@ -264,8 +240,16 @@ class ServoBus:
 
     # The serving thread.
 
+    def _receive(self, data: bytes) -> None:
+        """The in-process line: a host write, answered now in the host's thread."""
+        endpoint = self._endpoint
+        if endpoint is None or self._stop.is_set():
+            return
+        self._serving = endpoint
+        self._feed(self._decoder, data, time.perf_counter())
+
     def _serve(self, stop: threading.Event) -> None:
-        _precise_timers()
+        precise_timers()
         decoder = Decoder()
         while not stop.is_set():
             endpoint = self._endpoint
@@ -277,15 +261,18 @@ class ServoBus:
             data = endpoint.read(4096, timeout=_POLL_S)
             if not data:
                 continue
-            arrival = time.perf_counter()  # after the read: no byte of it came later
-            for event in decoder.feed(data):
-                try:
-                    self._handle(event, arrival)
-                except OSError:  # the pty was closed under us (unplugged, or closing)
-                    break
-                except Exception:  # a bug must not take the bus down; counted, logged
-                    self.stats.internal_errors += 1
-                    log.exception("servo bus failed to handle %r", event)
+            self._feed(decoder, data, time.perf_counter())  # after the read: no byte came later
+
+    def _feed(self, decoder: Decoder, data: bytes, arrival: float) -> None:
+        """Decode ``data`` and answer every packet in it; nothing the host sends raises."""
+        for event in decoder.feed(data):
+            try:
+                self._handle(event, arrival)
+            except OSError:  # the pty was closed under us (unplugged, or closing)
+                break
+            except Exception:  # a bug must not take the bus down; counted, logged
+                self.stats.internal_errors += 1
+                log.exception("servo bus failed to handle %r", event)
 
     def _handle(self, event: object, arrival: float) -> None:
         if isinstance(event, Rejected):
@@ -393,25 +380,25 @@ class ServoBus:
             t += device.return_delay_s + faults.reply_delay_s + late
             for _ in range(copies):
                 t += len(frame) * self.byte_time_s
-                sleep_until(t)
-                self._serving.write(self._corrupt(frame))
+                self._serving.write(self._corrupt(frame), at=t)
         self._wire_free = t
         self.stats.replies += len(replies)
 
     def _send_unpaced(self, replies: list[tuple[Firmware, bytes]], faults: Faults) -> None:
         """Every reply at once (after ``reply_delay_s`` each), a late one ``late_s`` after."""
+        at = None
         if faults.reply_delay_s:
-            time.sleep(faults.reply_delay_s * len(replies))
+            at = time.perf_counter() + faults.reply_delay_s * len(replies)
         pending = bytearray()
         for _, frame in replies:
             late, copies = self._timing(faults)
             if late:
-                self._serving.write(bytes(pending))
+                self._serving.write(bytes(pending), at=at)
                 pending.clear()
-                time.sleep(late)
+                at = (time.perf_counter() if at is None else at) + late
             for _ in range(copies):
                 pending += self._corrupt(frame)
-        self._serving.write(bytes(pending))
+        self._serving.write(bytes(pending), at=at)
         self.stats.replies += len(replies)
 
     def _timing(self, faults: Faults) -> tuple[float, int]:
