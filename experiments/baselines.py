@@ -92,10 +92,14 @@ class _FrameLoop:
     def _run(self, stop: threading.Event) -> None:
         """One command per reading until ``stop``; an error ends it, kept for close()."""
         while not stop.is_set():
-            reading = self._sensors.wait_reading(FRAME_TIMEOUT_S)
-            with self._lock:
-                targets = self._step(reading)
-            self._hand.command(targets)
+            self.cycle()
+
+    def cycle(self) -> None:
+        """The next reading in, its command out, in this thread (what the thread repeats)."""
+        reading = self._sensors.wait_reading(FRAME_TIMEOUT_S)
+        with self._lock:
+            targets = self._step(reading)
+        self._hand.command(targets)
 
     def _posture(self, size_m: float) -> dict[str, float]:
         return dict(self._decoder.decode(self._grasp_type.value, size_m).targets)

@@ -18,6 +18,7 @@ from experiments.command import EXPECTED_ERRORS
 from experiments.runner import Experiment, RunConfig, run_experiment
 from handsim import objects
 from rh8d.cli_args import CommandParser, one_line, real
+from seriallink.endpoint import TRANSPORTS
 
 _positive = real(above=0.0)
 #: What a run reports as one line with exit status 1 (ValueError: settings RunConfig refuses;
@@ -48,6 +49,10 @@ def build_parser(experiment: Experiment) -> argparse.ArgumentParser:
     parser.add_argument("--speed", type=_speed, default=math.inf, metavar="K",
                         help="simulated seconds per wall second, or 'max' (default: max; "
                         "every frame waits for the controller, so results do not depend on it)")
+    parser.add_argument("--transport", choices=TRANSPORTS, default="memory",
+                        help="the virtual hand's serial lines: in process (default, fastest) "
+                        "or ptys (the drivers' threads and the kernel's serial stack at work; "
+                        "the same bytes and outcome)")
     parser.add_argument("--headless", action="store_true",
                         help="no window (the virtual runs never open one; kept for scripts)")
     parser.add_argument("--params", type=Path, metavar="PARAMS.json",
@@ -87,7 +92,7 @@ def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
         config = RunConfig(object=args.object, mass_kg=args.mass, friction=args.friction,
                            speed=args.speed, out_dir=args.out, port=args.port,
                            sensor_port=args.sensor_port, params=params,
-                           prompt=ask_on_stderr)
+                           prompt=ask_on_stderr, transport=args.transport)
         outcome = run_experiment(experiment, config)
     except _FAILURES as err:
         print(f"{experiment.name}: {one_line(err)}", file=sys.stderr)

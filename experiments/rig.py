@@ -1,12 +1,18 @@
-"""The stack an experiment runs on: Simulation + RH8D + FTS3 over ptys + decoder + controller.
+"""The stack an experiment runs on: Simulation + RH8D + FTS3 on two ports + decoder + controller.
 
-``VirtualRig`` builds the full stack on the virtual hand, byte for byte over two ptys:
+``VirtualRig`` builds the full stack on the virtual hand, byte for byte over two serial lines:
 
 ``Simulation`` (MuJoCo world, emulated servo bus, FTS3 board) -> ``RH8D`` and ``FTS3``
 drivers on the ports -> the posture decoder -> a grasp controller (the synergy
-``GraspLoop`` or a baseline, in its own thread). The frames run in the script's thread and
-lockstep makes each wait for the controller's goal write, so the script's steps fall
-between the same frames at any speed. The arm and the person are frame callbacks.
+``GraspLoop`` or a baseline). The frames run in the script's thread and each waits for the
+controller's goal write, so the script's steps fall between the same frames at any speed.
+The arm and the person are frame callbacks.
+
+The lines are in-process by default (``transport="memory"``): the controller answers each
+frame in the frames' thread (:meth:`Simulation.answer_with`), its FTS3 driver without a
+reader thread. With ``transport="pty"`` they are ptys, and the controller runs in its own
+thread as on a real hand, the simulation waiting for its write (lockstep). Both give the
+same bytes in the same order, so the same outcome to the last digit.
 
 On a real hand, :mod:`experiments.hardware` runs the same controller; the
 operator is the arm and the person.
@@ -34,6 +40,7 @@ from handsim.physics import PhysicsWorld
 from handsim.simulation import Simulation
 from rh8d.description import ACTUATORS
 from rh8d.hand import RH8D
+from seriallink.endpoint import Transport
 from synergy import PostureDecoder
 
 #: Wall seconds the simulation waits for the controller's write before stepping anyway.
@@ -61,7 +68,12 @@ class GraspController(Protocol):
     def check(self) -> None:
         """Raise what stopped the controller, if it stopped."""
         ...
-    def start(self) -> None: ...
+    def start(self) -> None:
+        """Answer every frame from a thread of its own."""
+        ...
+    def cycle(self) -> object:
+        """Answer the next frame in this thread (instead of :meth:`start`)."""
+        ...
     def close(self) -> None: ...
 
 
@@ -72,6 +84,7 @@ class SynergyController:
 
     def __init__(self, loop: GraspLoop) -> None:
         self.loop = loop
+        self._threaded = False
 
     def grasp(self, grasp_type: GraspType | str) -> None:
         self.loop.grasp(grasp_type)
@@ -93,12 +106,16 @@ class SynergyController:
         return True
 
     def check(self) -> None:
-        if not self.loop.running:
+        if self._threaded and not self.loop.running:
             self.loop.stop()  # raises what stopped it
             raise RuntimeError("the grasp loop is not running")
 
     def start(self) -> None:
+        self._threaded = True
         self.loop.start()
+
+    def cycle(self) -> object:
+        return self.loop.cycle()
 
     def close(self) -> None:
         self.loop.close()
@@ -129,10 +146,13 @@ def params_for(base: ControllerParams, decoder: PostureDecoder,
 class VirtualRig:
     """The full virtual stack for one run; a context manager that tears it all down."""
 
-    def __init__(self, spec: ObjectSpec, *, speed: float = math.inf, seed: int = 0) -> None:
+    def __init__(self, spec: ObjectSpec, *, speed: float = math.inf, seed: int = 0,
+                 transport: Transport = "memory") -> None:
         self.hand: RH8D | None = None
+        self.transport: Transport = transport
         self.sim = Simulation(spec, speed=speed, lockstep=True,
-                              lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, seed=seed)
+                              lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, seed=seed,
+                              transport=transport)
         self.world: PhysicsWorld = self.sim.world
         self.arm = Arm(self.sim)
         self.person = Person(self.sim)
@@ -149,11 +169,16 @@ class VirtualRig:
         # The decoder drives the other seven joints; without a goal the wrist rotation's
         # servo has torque off and the hand swings about the forearm (the chips can: 90 deg).
         self.hand.command({"wrist_rotation": 0.0})
-        self.sensors = FTS3(self.sim.sensor_port, stale_after_s=STALE_AFTER_S)
+        inline = self.transport == "memory"
+        self.sensors = FTS3(self.sim.sensor_port, stale_after_s=STALE_AFTER_S,
+                            reader_thread=not inline)
         self.sensors.enable_time()
         self.controller = factory(self.hand, self.sensors, self.decoder, self.arm, params, log,
                                   grasp_type)
-        self.controller.start()
+        if inline:
+            self.sim.answer_with(self.controller.cycle)
+        else:
+            self.controller.start()
         return self.controller
 
     def check(self) -> None:
@@ -189,6 +214,13 @@ class VirtualRig:
         """
         controller, self.controller = self.controller, None
         if controller is None:
+            return
+        if self.transport == "memory":  # the same last frame as on ptys, answered here
+            try:
+                self.sim.step_frame()
+            finally:
+                self.sim.answer_with(None)
+                controller.close()
             return
         error: list[BaseException] = []
 

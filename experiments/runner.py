@@ -38,6 +38,7 @@ from handsim import objects
 from handsim.objects import ObjectSpec
 from handsim.simulation import SimulationError
 from rh8d.errors import RH8DError
+from seriallink.endpoint import Transport
 
 #: What stops a run early: the controller's safe stop, a driver's or the simulation's error.
 STOPPED = (LoopStopped, SimulationError, RH8DError, FTS3Error, ArmError)
@@ -83,6 +84,8 @@ class RunConfig:
     seed: int = 0
     plot: bool = True
     log: bool = True
+    #: The virtual hand's serial lines: in process (fast, the default) or ptys.
+    transport: Transport = "memory"
 
 
 @dataclass(frozen=True)
@@ -241,7 +244,8 @@ def run_experiment(experiment: Experiment, config: RunConfig = RunConfig()) -> O
     out.mkdir(parents=True, exist_ok=True)
     log = out / f"{experiment.name}.mcap" if config.log else None
     wall0 = time.perf_counter()
-    with VirtualRig(spec, speed=config.speed, seed=config.seed) as rig:
+    with VirtualRig(spec, speed=config.speed, seed=config.seed,
+                    transport=config.transport) as rig:
         placement = _stage(rig, experiment, grasp_type)
         recorder = Recorder(rig.sim, ACTIVE_FINGERS[GraspType(grasp_type)])
         params = params_for(config.params, rig.decoder, placement.pregrasp_size_m)

@@ -24,6 +24,15 @@ sensor line with the pad forces at that instant. Then it paces:
   ``lockstep_timeout_s`` of wall time. A controller that answers every frame then sees
   the same physics at any speed.
 
+Transport. On ptys (``transport="pty"``) any host, in this process or another, opens
+``control_port`` and ``sensor_port`` and answers from its own threads, as above. In process
+(``"memory"``, :mod:`seriallink.memory`) the ports are ``mem://`` names that only this
+process can open, and a host that owns the simulation's thread hands it its per-frame
+answer with :meth:`answer_with`: called right after each frame's sensor line, in the
+simulation's thread, it reads the line and writes its goals, which the emulated servos
+apply before the call returns. The bytes and the order of events are those of the lockstep
+on ptys; what is gone is the kernel, the thread hops and the waiting.
+
 The bus replies at the wire speed only at ``speed <= 1`` (``bus_paced`` overrides), since
 wire pacing at 1 Mbaud would cap a fast simulation. Pose accessors (:meth:`object_pose`,
 :meth:`flange_pose`, :meth:`hand_orientation`) take the simulation's lock, so an arm-pose
@@ -49,6 +58,7 @@ from handsim.physics_plant import PadForceSource, PhysicsPlant
 from handsim.rotations import FloatArray
 from handsim.world import World
 from rh8d.calibration import Calibration
+from seriallink.endpoint import TRANSPORTS, Transport
 from seriallink.worker import Worker
 
 #: Standard deviation of the board's noise per axis, N (an assumption: a few mN).
@@ -61,11 +71,14 @@ DEFAULT_SERVO_UPDATE_S = 0.02
 _MAX_LAG_S = 0.1
 
 FrameCallback = Callable[[float], None]
+#: A host's answer to one frame (see :meth:`Simulation.answer_with`).
+FrameAnswer = Callable[[], object]
 
 
 @dataclass
 class SimulationStats:
-    """What the pacing did: frames run, lockstep waits that timed out, late frames."""
+    """What the pacing did: frames run, lockstep waits that timed out (or, with a host
+    answering in this thread, frames its answer wrote no goal for), late frames."""
 
     frames: int = 0
     lockstep_timeouts: int = 0
@@ -98,7 +111,10 @@ class Simulation:
         calibration: Calibration | None = None,
         servo_update_s: float = DEFAULT_SERVO_UPDATE_S,
         bus_paced: bool | None = None,
+        transport: Transport = "pty",
     ) -> None:
+        if transport not in TRANSPORTS:
+            raise ValueError(f"transport must be one of {TRANSPORTS}, got {transport!r}")
         if not speed > 0:
             raise ValueError(f"speed must be positive (math.inf: unpaced), got {speed}")
         if not lockstep_timeout_s > 0:
@@ -115,13 +131,15 @@ class Simulation:
         self.lockstep_timeout_s = lockstep_timeout_s
         self._servo_steps = round(servo_update_s / self.world.timestep_s)
         self.plant = PhysicsPlant(self.world, calibration)
+        self.transport: Transport = transport
         self.hand = VirtualHand(
             self.world.side, plant=self.plant, external_clock=True, sensors=False,
-            paced=speed <= 1 if bus_paced is None else bus_paced,
+            paced=speed <= 1 if bus_paced is None else bus_paced, transport=transport,
         )
         try:
             self.board = VirtualFTS3Board(paced=False, force_source=PadForceSource(self.world),
-                                          noise_n=sensor_noise_n, seed=seed)
+                                          noise_n=sensor_noise_n, seed=seed,
+                                          transport=transport)
         except BaseException:
             self.hand.close()
             raise
@@ -131,6 +149,7 @@ class Simulation:
         self.stats = SimulationStats()
         self.lock = threading.RLock()
         self._callbacks: list[FrameCallback] = []
+        self._answer: FrameAnswer | None = None
         self._goal_writes = self.hand.goal_writes
         self._deadline: float | None = None
         self._worker: Worker | None = None
@@ -142,6 +161,20 @@ class Simulation:
         """Call ``callback(t_s)`` at the start of every frame, with the simulated time."""
         with self.lock:
             self._callbacks.append(callback)
+
+    def answer_with(self, answer: FrameAnswer | None) -> None:
+        """Call ``answer()`` after each frame's sensor line, in the frames' thread (None: stop).
+
+        For a host in this thread on the in-process transport, e.g. ``loop.cycle`` of a
+        :class:`~controller.loop.GraspLoop` whose FTS3 driver has no reader thread: it takes
+        the place of the lockstep wait, so the next frame starts once it has returned. What
+        it raises ends the frame (and :meth:`run_until`, or the background thread).
+        """
+        if answer is not None and self.transport != "memory":
+            raise ValueError("answer_with needs the in-process transport: on ptys the host "
+                             "answers from its own thread (lockstep)")
+        with self.lock:
+            self._answer = answer
 
     @property
     def time(self) -> float:
@@ -202,11 +235,17 @@ class Simulation:
             self.board.emit()
             self.stats.frames += 1
             self.stats.sim_s += period
-        self._pace(period)
+            answer = self._answer
+        if answer is not None:
+            answer()
+            if self.hand.goal_writes == self._goal_writes:
+                self.stats.lockstep_timeouts += 1
+            self._goal_writes = self.hand.goal_writes
+        self._pace(period, waits=answer is None)
         self.stats.wall_s += time.perf_counter() - wall_start
 
-    def _pace(self, period: float) -> None:
-        if self.lockstep:
+    def _pace(self, period: float, waits: bool) -> None:
+        if self.lockstep and waits:
             seen = self.hand.wait_goal_write(self._goal_writes, self.lockstep_timeout_s)
             if seen == self._goal_writes:
                 self.stats.lockstep_timeouts += 1
