@@ -63,23 +63,34 @@ def rotate_about_world(quat: FloatArray, axis: Vec, angle_rad: float) -> FloatAr
     return out
 
 
+#: Index orders that turn numpy's cross product into two products and one difference.
+_NEXT, _LAST = np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.cross(a, b)`` of a (3,) and a (..., 3): numpy's own products and differences
+    (``a1 b2 - a2 b1``, ...), so the same bits, without its axis handling."""
+    out: FloatArray = a[_NEXT] * b[..., _LAST] - a[_LAST] * b[..., _NEXT]
+    return out
+
+
 def slerp(q0: FloatArray, q1: FloatArray, s: float | FloatArray) -> FloatArray:
     """Spherical interpolation between unit quaternions (w, x, y, z), the short way round:
     (4,) for one fraction ``s``, (n, 4) for an array of them (one relative rotation, then
     numpy: a flange ramp takes ten per frame)."""
     q1 = q1 if float(np.dot(q0, q1)) >= 0.0 else -q1
-    dq = np.zeros(4)
+    dq = np.empty(4)
     mujoco.mju_negQuat(dq, q0)
-    rel = np.zeros(4)
+    rel = np.empty(4)
     mujoco.mju_mulQuat(rel, dq, q1)
-    axis_angle = np.zeros(3)
+    axis_angle = np.empty(3)
     mujoco.mju_quat2Vel(axis_angle, rel, 1.0)
-    angle = float(np.linalg.norm(axis_angle))
+    angle = math.sqrt(axis_angle.dot(axis_angle))  # np.linalg.norm's own sum and root
     axis = axis_angle / (angle or 1.0)
     half = 0.5 * angle * np.asarray(s, dtype=np.float64)[..., None]
-    step = np.concatenate([np.cos(half), np.sin(half) * axis], axis=-1)  # q0^-1 q(s)
+    w1, v1 = np.cos(half), np.sin(half) * axis  # q0^-1 q(s)
     w0, v0 = q0[0], q0[1:]
-    w1, v1 = step[..., :1], step[..., 1:]
-    out: FloatArray = np.concatenate(
-        [w0 * w1 - (v1 @ v0)[..., None], w0 * v1 + w1 * v0 + np.cross(v0, v1)], axis=-1)
+    out = np.empty((*w1.shape[:-1], 4))
+    out[..., :1] = w0 * w1 - (v1 @ v0)[..., None]
+    out[..., 1:] = w0 * v1 + w1 * v0 + _cross(v0, v1)
     return out
