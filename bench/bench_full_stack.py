@@ -1,80 +1,139 @@
-"""Speed of the full virtual stack: simulated seconds per wall second, with and without the host.
+"""Speed of the full virtual stack against bare MuJoCo on the same world, in one run.
 
-Run: ``.venv/bin/python bench/bench_full_stack.py [--runs N]``.
+Run: ``.venv/bin/python bench/bench_full_stack.py [--runs N] [--json]``.
 
-Cases, each timed over ``--runs`` runs (median and spread printed), pinned to one core
-where the OS allows it:
+Every case is timed in wall-clock seconds, as a user sees it, interleaved run by run so that
+their ratios hold while this VM's speed drifts; the process is pinned to one core where the
+OS allows it. Each row is a real-time factor (simulated seconds per wall second) and its
+ratio to the first row, the median over ``--runs``:
 
-* ``physics alone``: the MuJoCo world with the bottle held in a scripted tripod grasp,
-  stepped frame by frame with one pad-force read per 20 ms frame (no ports, no host);
-* ``full stack``: the pick-and-place experiment as the examples run it: physics, the
-  emulated servo bus and FTS3 board on their ptys, the RH8D and FTS3 drivers, the posture
-  decoder and the GraspLoop, lockstep at full speed, arm and person scripts, ground-truth
-  recording (the MCAP log on, the plot off);
-* ``five experiments``: all five in a row (one run), the wall time the README promises.
+* ``bare mj_step``: ``mujoco.mj_step`` alone on the held-bottle world (the 380 g bottle in
+  a scripted tripod grasp, four contacts), ten steps a 20 ms frame: the reference;
+* ``physics alone``: :meth:`World.step` and one pad-force read a frame on that world;
+* ``full stack, in process``: the README's first command, ``examples/pick_and_place.py``:
+  the pick-and-place experiment on the default transport with its log and plot, set-up
+  included (the outcome's own ``sim_s / wall_s``);
+* ``full stack, in process, no plot``: the same without drawing the PNG;
+* ``full stack, ptys``: the same as the first over two ptys (``--transport pty``), the
+  drivers' and the controller's threads at work, no plot;
+* ``five experiments``: all five in a row on the default transport with their logs and
+  plots, once: the wall time the README promises.
+
+Memory: the peak resident size of this process is printed at the end.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import resource
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+
+import mujoco
 
 from experiments import EXPERIMENTS, RunConfig, run_experiment
 from experiments.scripted import scripted_grasp
 from handsim.world import TIMESTEP_S, World
 
 FRAME_STEPS = round(0.02 / TIMESTEP_S)
+FRAME_S = FRAME_STEPS * TIMESTEP_S
 
 
-def physics_alone(sim_s: float) -> float:
-    """Simulated seconds per wall second of the world holding the bottle."""
+def held_bottle() -> World:
     world = World("bottle")
     scripted_grasp(world)
-    frames = round(sim_s / 0.02)
+    return world
+
+
+def bare_mj_step(frames: int) -> float:
+    """Real-time factor of ``mj_step`` alone on the held bottle."""
+    world = held_bottle()
+    m, d = world.model, world.data
+    start = time.perf_counter()
+    for _ in range(frames):
+        mujoco.mj_step(m, d, nstep=FRAME_STEPS)
+    return frames * FRAME_S / (time.perf_counter() - start)
+
+
+def physics_alone(frames: int) -> float:
+    """Real-time factor of the world's own stepping and one pad-force read a frame."""
+    world = held_bottle()
     start = time.perf_counter()
     for _ in range(frames):
         world.step(FRAME_STEPS)
         world.pad_forces()
-    return frames * 0.02 / (time.perf_counter() - start)
+    return frames * FRAME_S / (time.perf_counter() - start)
 
 
-def full_stack(out: Path) -> float:
-    """Simulated seconds per wall second of one pick and place on the whole stack."""
-    outcome = run_experiment(EXPERIMENTS["pick_and_place"], RunConfig(out_dir=out, plot=False))
+def pick_and_place(out: Path, **config: object) -> float:
+    """The outcome's own real-time factor of one pick and place (set-up included)."""
+    outcome = run_experiment(EXPERIMENTS["pick_and_place"],
+                             RunConfig(out_dir=out, **config))  # type: ignore[arg-type]
+    if not outcome.success:
+        raise SystemExit(f"the benchmark's run failed: {outcome.summary()}")
     return outcome.sim_s / outcome.wall_s
 
 
-def _report(name: str, values: list[float]) -> None:
-    spread = (max(values) - min(values)) / 2 if len(values) > 1 else 0.0
-    print(f"{name:22s} median {statistics.median(values):6.1f} x real time "
-          f"(spread +-{spread:.1f}, min {min(values):.1f}, max {max(values):.1f}, "
-          f"{len(values)} runs)")
+def five_experiments(out: Path) -> tuple[float, float]:
+    """Simulated and wall seconds of the five experiments in a row."""
+    sim = 0.0
+    start = time.perf_counter()
+    for name, experiment in EXPERIMENTS.items():
+        sim += run_experiment(experiment, RunConfig(out_dir=out / name)).sim_s
+    return sim, time.perf_counter() - start
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--sim-seconds", type=float, default=10.0,
-                        help="simulated seconds per physics-alone run")
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--frames", type=int, default=500,
+                        help="20 ms frames per bare / physics-alone run (default 500: 10 s)")
+    parser.add_argument("--json", action="store_true", help="print the figures as one JSON "
+                        "document on stdout instead of the table")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    _report("physics alone", [physics_alone(args.sim_seconds) for _ in range(args.runs)])
     with tempfile.TemporaryDirectory() as tmp:
-        _report("full stack", [full_stack(Path(tmp)) for _ in range(args.runs)])
-        start = time.perf_counter()
-        sim = 0.0
-        for name, experiment in EXPERIMENTS.items():
-            outcome = run_experiment(experiment, RunConfig(out_dir=Path(tmp) / name,
-                                                           plot=False))
-            sim += outcome.sim_s
-        wall = time.perf_counter() - start
-        print(f"five experiments       {sim:.1f} s simulated in {wall:.1f} s of wall time "
-              f"({sim / wall:.1f} x real time)")
+        out = Path(tmp)
+        cases: dict[str, Callable[[], float]] = {
+            "bare mj_step": lambda: bare_mj_step(args.frames),
+            "physics alone": lambda: physics_alone(args.frames),
+            "full stack, in process": lambda: pick_and_place(out / "memory"),
+            "full stack, in process, no plot": lambda: pick_and_place(out / "noplot",
+                                                                       plot=False),
+            "full stack, ptys": lambda: pick_and_place(out / "pty", plot=False,
+                                                       transport="pty"),
+        }
+        pick_and_place(out / "warm-up")  # imports, the decoder's session, matplotlib
+        factors: dict[str, list[float]] = {name: [] for name in cases}
+        for _ in range(args.runs):
+            for name, case in cases.items():
+                factors[name].append(case())
+        sim_s, wall_s = five_experiments(out / "five")
+    bare = factors["bare mj_step"]
+    rows = {name: {"x_real_time": statistics.median(values),
+                   "x_bare": statistics.median(v / b for v, b in zip(values, bare, strict=True)),
+                   "min": min(values), "max": max(values)}
+            for name, values in factors.items()}
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    if args.json:
+        print(json.dumps({"runs": args.runs, "cases": rows,
+                          "five_experiments": {"sim_s": sim_s, "wall_s": wall_s},
+                          "peak_rss_mb": peak_mb}))
+        return
+    print(f"{'case':34s} {'x real time':>11s} {'x bare':>7s}   (min-max, {args.runs} runs, "
+          "interleaved, one core)")
+    for name, row in rows.items():
+        print(f"{name:34s} {row['x_real_time']:11.1f} {row['x_bare']:7.2f}   "
+              f"({row['min']:.1f}-{row['max']:.1f})")
+    print(f"five experiments: {sim_s:.1f} s simulated in {wall_s:.1f} s of wall time "
+          f"({sim_s / wall_s:.1f} x real time)")
+    print(f"peak resident memory: {peak_mb:.0f} MB")
 
 
 if __name__ == "__main__":

@@ -253,3 +253,34 @@ def test_the_fts3_driver_without_a_reader_thread_reports_an_unplug_and_reopens()
 def test_link_errors_on_the_memory_line_are_the_drivers_own() -> None:
     with pytest.raises(LINK_ERRORS.not_found):
         Bus("mem://nobody-serves-this")
+
+
+def test_a_grasp_loop_answers_every_frame_in_the_simulations_thread() -> None:
+    """The guide's example (docs/guide/virtual.md): no thread, every frame answered."""
+    from controller import GraspLoop
+    from handsim.simulation import Simulation
+    from synergy import PostureDecoder
+
+    with Simulation("bottle", lockstep=True, speed=float("inf"), transport="memory") as sim:
+        before = threading.active_count()
+        hand = RH8D.open(sim.control_port)
+        sensors = FTS3(sim.sensor_port, reader_thread=False, stale_after_s=5.0)
+        loop = GraspLoop(hand, sensors, PostureDecoder.load(), sim)
+        sim.answer_with(loop.cycle)
+        loop.grasp("tripod")
+        sim.run(1.0)
+        assert threading.active_count() == before
+        assert sim.stats.frames == 50 and sim.stats.lockstep_timeouts == 0
+        assert loop.stats().cycles == 50
+        sim.answer_with(None)
+        loop.close()
+        sensors.close()
+        hand.close()
+
+
+def test_answer_with_needs_the_in_process_line() -> None:
+    from handsim.simulation import Simulation
+
+    with Simulation("bottle", transport="pty") as sim, \
+            pytest.raises(ValueError, match="in-process"):
+        sim.answer_with(lambda: None)
