@@ -50,7 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from controller.law import Command, ControllerState, GraspType, Mode, Observation, Request, step
 from controller.params import ControllerParams
-from controller.runlog import RunLogWriter
+from controller.runlog import Run, RunLogWriter
 from controller.sensing import FingertipReading, Sensors, fingertip_sensors
 from rh8d.description import ACTUATORS, Side
 from rh8d.errors import RH8DError
@@ -176,6 +176,7 @@ class GraspLoop:
         max_held: int = 10,
         frame_timeout_s: float = 0.5,
         initial_grasp_type: GraspType = GraspType.TRIPOD,
+        keep_history: bool = False,
     ) -> None:
         if state_every < 1 or max_held < 0 or not frame_timeout_s > 0:
             raise ValueError("state_every >= 1, max_held >= 0 and frame_timeout_s > 0 required")
@@ -193,6 +194,10 @@ class GraspLoop:
         self._frame_timeout_s = frame_timeout_s
         self._state = ControllerState.initial(self.params, initial_grasp_type)
         self._log = None if log is None else RunLogWriter(log, self.params, self._state)
+        self._initial_state = self._state
+        #: Every cycle's (stamp, observation, command, latency), when ``keep_history``.
+        self._history: list[tuple[float, Observation, Command, float]] | None = \
+            [] if keep_history else None
         self._lock = threading.Lock()
         self._pending: tuple[Request, GraspType | None] = (Request.NONE, None)
         self._last: Command | None = None
@@ -361,15 +366,31 @@ class GraspLoop:
                 self._pending = (Request.NONE, None)
         sent = self._hand.command(posture.targets, self._speed)
         written = time.monotonic()
-        if self._log is not None:  # stamped on the sensor's clock: simulated time at any speed
+        if self._log is not None or self._history is not None:
+            # stamped on the sensor's clock: simulated time at any speed
             stamp = reading.host_time_s if reading.sensor_time_s is None \
                 else reading.sensor_time_s
-            self._log.write(stamp, obs, cmd, sent, written - reading.host_time_s)
+            if self._log is not None:
+                self._log.write(stamp, obs, cmd, sent, written - reading.host_time_s)
+            if self._history is not None:
+                self._history.append((stamp, obs, cmd, written - reading.host_time_s))
         self._account(reading, cmd, written, time.thread_time() - cpu0)
         if self._held_run > self._max_held:
             raise LoopStopped(f"grasp loop stopped, hand holds its last posture: "
                               f"{self._held_run} consecutive frames held ({cmd.hold})")
         return cmd
+
+    def history(self) -> Run:
+        """The cycles so far as a :class:`~controller.runlog.Run`, what reading the run log
+        back gives (with ``keep_history=True``; ValueError otherwise): a plot without the
+        file."""
+        if self._history is None:
+            raise ValueError("the loop keeps no history: make it with keep_history=True")
+        kept = list(self._history)
+        return Run(self.params, self._initial_state,
+                   np.array([k[0] for k in kept], dtype=np.float64),
+                   tuple(k[1] for k in kept), tuple(k[2] for k in kept),
+                   np.array([k[3] for k in kept], dtype=np.float64))
 
     def _interval(self, reading: FingertipReading) -> float:
         """Seconds since the previous reading, on the sensor's clock when both carry it (the

@@ -64,10 +64,13 @@ def signal_figure(run: Run, title: str = "") -> Figure:
     return fig
 
 
-def plot_run(log: str | Path, out: str | Path | None = None) -> Path:
-    """Read a run log and write its signal figure as PNG (default: beside it, ``.png``)."""
+def plot_run(log: str | Path, out: str | Path | None = None, run: Run | None = None) -> Path:
+    """Read a run log and write its signal figure as PNG (default: beside it, ``.png``).
+
+    ``run``: the log's content already in memory (``GraspLoop.history()``), not read again.
+    """
     log = Path(log)
     target = Path(out) if out is not None else log.with_suffix(".png")
-    fig = signal_figure(read_run(log), title=log.name)
+    fig = signal_figure(read_run(log) if run is None else run, title=log.name)
     fig.savefig(target, format="png", dpi=120)
     return target

@@ -130,7 +130,8 @@ def synergy_factory(hand: object, sensors: FTS3, decoder: PostureDecoder, arm: o
                     params: ControllerParams, log: Path | None,
                     grasp_type: GraspType) -> GraspController:
     loop = GraspLoop(hand, sensors, decoder, arm, params=params, log=log,  # type: ignore[arg-type]
-                     frame_timeout_s=STALE_AFTER_S, initial_grasp_type=grasp_type)
+                     frame_timeout_s=STALE_AFTER_S, initial_grasp_type=grasp_type,
+                     keep_history=log is not None)  # the plot draws it without reading the log
     return SynergyController(loop)
 
 

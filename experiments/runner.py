@@ -269,7 +269,9 @@ def run_experiment(experiment: Experiment, config: RunConfig = RunConfig()) -> O
     if log is not None and config.plot and recorder.stats.grasp_seen:
         from controller.plot import plot_run
 
-        plot = str(plot_run(log, out / f"{experiment.name}.png"))
+        loop = getattr(controller, "loop", None)  # the synergy loop keeps what it logged
+        plot = str(plot_run(log, out / f"{experiment.name}.png",
+                            run=loop.history() if loop is not None else None))
     outcome = _outcome(experiment, spec, grasp_type, controller.name, recorder, run,
                        time.perf_counter() - wall0, sim_s, str(log or ""), plot)
     return replace(outcome, error=error)

@@ -289,6 +289,30 @@ def test_a_few_lines_grasp_log_replay_and_plot(virtual_hand: VirtualHand, tmp_pa
 
 
 @pytest.mark.slow
+def test_the_kept_history_is_what_the_log_reads_back(virtual_hand: VirtualHand,
+                                                     tmp_path: Path) -> None:
+    """What the plot draws without reading the file equals what reading it gives."""
+    assert virtual_hand.board is not None and virtual_hand.sensor_port is not None
+    virtual_hand.board.set_force_source(ScriptedObject(virtual_hand))
+    log = tmp_path / "run.mcap"
+    with RH8D.open(virtual_hand.control_port) as hand, fts3.FTS3(virtual_hand.sensor_port) as s, \
+            GraspLoop(hand, s, PostureDecoder.load(), FixedArmPose(), params=PARAMS,
+                      log=log, keep_history=True) as loop:
+        loop.grasp("tripod")
+        loop.run(max_cycles=40)
+        kept = loop.history()
+    read = read_run(log)
+    assert same_commands(list(kept.commands), read.commands)
+    assert kept.time_s.tolist() == read.time_s.tolist()
+    assert kept.params == read.params and kept.initial_state == read.initial_state
+    for name in ("grasp_size_m", "normal_hat_n", "f_min_n", "f_max_n", "tangential_hat_n"):
+        assert kept.array(name).tolist() == read.array(name).tolist()
+    with GraspLoop(hand, s, PostureDecoder.load(), FixedArmPose()) as plain, \
+            pytest.raises(ValueError, match="keep_history"):
+        plain.history()
+
+
+@pytest.mark.slow
 def test_timing_counts_frames_a_slow_caller_missed(rig: Rig, decoder: PostureDecoder) -> None:
     _, hand, sensors, _ = rig
     with GraspLoop(hand, sensors, decoder, FixedArmPose(), params=PARAMS) as loop:
