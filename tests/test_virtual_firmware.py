@@ -16,7 +16,7 @@ from handsim import hand as virtual_hand
 from rh8d import protocol as p
 from rh8d.control_table import ACTUATOR_MODEL_NUMBER, MAIN_BOARD_MODEL_NUMBER
 from rh8d.emulator import servo_bus
-from rh8d.emulator.firmware import ACTUATOR_DEFAULTS, ActuatorFirmware
+from rh8d.emulator.firmware import ACTUATOR_DEFAULTS, LIMITED_BY, ActuatorFirmware, Firmware
 from rh8d.emulator.plant import (
     NO_LOAD_SPEED_TICKS_S,
     KinematicPlant,
@@ -586,6 +586,64 @@ def test_a_write_is_all_or_nothing(address: int, data: bytes) -> None:
         assert after[address : address + len(data)] == data
         changed = {i for i in range(len(after)) if after[i] != before[i]}
         assert changed <= set(range(address, address + len(data))) | {24}  # goal enables torque
+
+
+def _reference_write_check(fw: Firmware, address: int, data: bytes) -> int:
+    """The write rules of the module docstring, register by register as they read: what the
+    firmware's planned check must return."""
+    regs = fw.registers
+    end = address + len(data)
+    if end > regs.size:
+        return StatusError.ACCESS
+    covered = regs.owner[address:end]
+    if any(f is None or f.access != "rw" for f in covered):
+        return StatusError.ACCESS
+    if address < 24 and regs.memory[24] and isinstance(fw, ActuatorFirmware):
+        return StatusError.ACCESS
+    first, last = covered[0], covered[-1]
+    assert first is not None and last is not None
+    if first.address < address or last.end > end:
+        return StatusError.DATA_LENGTH
+    offset = 0
+    while offset < len(data):
+        f = covered[offset]
+        assert f is not None
+        value = int.from_bytes(data[offset : offset + f.size], "little", signed=f.signed)
+        low, high = f.range
+        if not low <= value <= high:
+            return StatusError.DATA_RANGE
+        if f.name in LIMITED_BY:
+            low_name, high_name = LIMITED_BY[f.name]
+            if not regs.get(low_name) <= value <= regs.get(high_name):
+                return StatusError.DATA_LIMIT
+        offset += f.size
+    return 0
+
+
+_BYTE = st.integers(0, 255)
+
+
+@settings(max_examples=400, deadline=None)
+@given(board=st.booleans(), torque=st.booleans(),
+       limits=st.tuples(st.integers(0, 4095), st.integers(0, 4095)),
+       writes=st.lists(st.tuples(st.integers(0, 110), st.binary(min_size=1, max_size=12)
+                                 | st.sampled_from([u16(v) for v in (0, 100, 2048, 4095, 4096)])),
+                       min_size=1, max_size=6))
+def test_the_planned_write_check_is_the_register_by_register_rule(
+    board: bool, torque: bool, limits: tuple[int, int], writes: list[tuple[int, bytes]]
+) -> None:
+    fw: Firmware = Firmware(30) if board else _actuator()
+    if not board:
+        fw.registers.write(6, 2, limits[0])  # the angle limits the goal must lie within
+        fw.registers.write(8, 2, limits[1])
+        fw.registers.write(24, 1, int(torque))
+    for address, data in writes:  # twice each: the second from the cached plan
+        for _ in range(2):
+            want = _reference_write_check(fw, address, data)
+            before = bytes(fw.registers.memory)
+            assert fw.write(address, data) == want
+            if want:
+                assert bytes(fw.registers.memory) == before
 
 
 @pytest.mark.parametrize(("address", "size", "value"),

@@ -77,6 +77,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from dataclasses import fields as dataclass_fields
+from typing import NamedTuple
 
 from rh8d.calibration import DEFAULT_CURRENT_LIMIT_MA
 from rh8d.control_table import (
@@ -234,9 +235,56 @@ class Registers:
         codec.pack_into(self.memory, address, value)
 
 
-def _codec(register: Register) -> struct.Struct:
+def _code(register: Register) -> str:
     code = {1: "b", 2: "h", 4: "i"}[register.size]
-    return struct.Struct("<" + (code if register.signed else code.upper()))
+    return code if register.signed else code.upper()
+
+
+def _codec(register: Register) -> struct.Struct:
+    return struct.Struct("<" + _code(register))
+
+
+_Slot = tuple[int, struct.Struct]
+
+
+class _WritePlan(NamedTuple):
+    """The parts of the write checks that depend only on where a write lands and how long it
+    is, worked out once per (address, size): whether it is off the table or touches a byte
+    that is read-only or no register's (``access``), whether it starts in the EEPROM, and,
+    unless it covers part of a register (``codec`` None), the covered registers' values in
+    one unpack with their ranges and the (address, codec) of each one's limit registers."""
+
+    access: bool
+    eeprom: bool
+    codec: struct.Struct | None
+    ranges: tuple[tuple[int, int], ...] = ()
+    limits: tuple[tuple[_Slot, _Slot] | None, ...] = ()
+
+
+def _plan_write(regs: Registers, address: int, size: int) -> _WritePlan:
+    end = address + size
+    if end > regs.size:
+        return _WritePlan(True, False, None)
+    covered = regs.owner[address:end]
+    if any(f is None or f.access != "rw" for f in covered):
+        return _WritePlan(True, False, None)
+    eeprom = address < EEPROM_END
+    registers: list[Register] = []
+    offset = 0  # each covered register once, walking from one to the next
+    while offset < size:
+        f = covered[offset]
+        assert f is not None
+        registers.append(f)
+        offset += f.size
+    if not registers or registers[0].address < address or registers[-1].end > end:
+        return _WritePlan(False, eeprom, None)
+    slots = {name: (regs.fields[name].address, _codec(regs.fields[name]))
+             for name in regs.fields}
+    return _WritePlan(
+        False, eeprom, struct.Struct("<" + "".join(_code(f) for f in registers)),
+        tuple(f.range for f in registers),
+        tuple((slots[LIMITED_BY[f.name][0]], slots[LIMITED_BY[f.name][1]])
+              if f.name in LIMITED_BY else None for f in registers))
 
 
 class Firmware:
@@ -252,6 +300,7 @@ class Firmware:
         self.registers.set("id", id)
         self.id = id
         self._registered: tuple[int, bytes] | None = None
+        self._write_plans: dict[tuple[int, int], _WritePlan] = {}
         #: How long the device stays deaf after a REBOOT (0: back at once), seconds.
         self.boot_s = 0.0
         self._booted_at = 0.0  # time.monotonic() when the last restart ends
@@ -344,32 +393,26 @@ class Firmware:
             return code
 
     def _check_write(self, address: int, data: bytes) -> int:
-        regs = self.registers
-        end = address + len(data)
-        if end > regs.size:
+        plan = self._write_plans.get((address, len(data)))
+        if plan is None:
+            plan = self._write_plans[address, len(data)] = _plan_write(self.registers, address,
+                                                                       len(data))
+        if plan.access:
             return StatusError.ACCESS
-        covered = regs.owner[address:end]
-        if any(f is None or f.access != "rw" for f in covered):
-            return StatusError.ACCESS
-        if address < EEPROM_END and self._torque_enabled():
+        if plan.eeprom and self._torque_enabled():
             return StatusError.ACCESS  # the EEPROM is locked while torque is on
-        first, last = covered[0], covered[-1]
-        assert first is not None and last is not None
-        if first.address < address or last.end > end:
+        if plan.codec is None:
             return StatusError.DATA_LENGTH
-        offset = 0  # each covered register once, walking from one to the next
-        while offset < len(data):
-            f = covered[offset]
-            assert f is not None
-            value = int.from_bytes(data[offset : offset + f.size], "little", signed=f.signed)
-            low, high = f.range
+        memory = self.registers.memory
+        for value, (low, high), limit in zip(plan.codec.unpack(data), plan.ranges, plan.limits,
+                                             strict=True):
             if not low <= value <= high:
                 return StatusError.DATA_RANGE
-            if f.name in LIMITED_BY:
-                low_name, high_name = LIMITED_BY[f.name]
-                if not regs.get(low_name) <= value <= regs.get(high_name):
+            if limit is not None:
+                (low_at, low_codec), (high_at, high_codec) = limit
+                if not (low_codec.unpack_from(memory, low_at)[0] <= value
+                        <= high_codec.unpack_from(memory, high_at)[0]):
                     return StatusError.DATA_LIMIT
-            offset += f.size
         return 0
 
     def _torque_enabled(self) -> bool:
@@ -459,16 +502,16 @@ class ActuatorFirmware(Firmware):
         return bool(self.registers.memory[_A.moving]) or self._overload > 0
 
     def _apply(self, address: int, data: bytes) -> None:
-        regs = self.registers
-        super()._apply(address, data)
+        mem = self.registers.memory
         end = address + len(data)
+        mem[address:end] = data
         if address <= self._goal < end:
             self.goal_writes += 1
-            regs.set("torque_enable", 1)
+            mem[self._torque] = 1
         if address <= self._error < end:  # the host wrote 0 to it: a clean slate
             self._overload = 0.0
-        if self.hardware_error():
-            regs.set("torque_enable", 0)
+        if mem[self._error]:  # a fault keeps torque off
+            mem[self._torque] = 0
 
     def _set_registered(self, flag: bool) -> None:
         self.registers.set("registered", int(flag))
@@ -575,6 +618,7 @@ class _Addresses:
         assert fields["goal_speed"].address == fields["goal_position"].end
         assert fields["torque_limit"].address == fields["goal_speed"].end
         assert fields["present_current"].size == fields["current_limit"].size == 2
+        assert fields["torque_enable"].size == fields["hardware_error"].size == 1
 
     present_position: int
     present_current: int
