@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import json
 import math
+import struct
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -32,6 +34,8 @@ INPUTS = ("latent", "grasp_type_onehot", "grasp_size_m")
 OUTPUT = "posture_rad"
 LATENT_LIMIT = 5.0
 DEFAULT_MODEL = "rh8d_right.onnx"
+#: How many distinct inputs ``PostureDecoder.decode`` keeps the targets of.
+DECODE_CACHE = 1024
 
 
 class ModelError(ValueError):
@@ -66,6 +70,13 @@ class PostureDecoder:
         self._upper = [ACTUATOR_RANGES[n].upper for n in POSTURE_ACTUATORS]
         self._type_index = {name: i for i, name in enumerate(self.grasp_types)}
         self._onehot = np.eye(len(self.grasp_types), dtype=np.float32)
+        # decode()'s session inputs, filled in place (under the lock), and its results by input.
+        self._lock = threading.Lock()
+        self._latent_in = np.zeros((1, self.latent_dim), np.float32)
+        self._size_in = np.zeros((1, 1), np.float32)
+        self._feeds = [{INPUTS[0]: self._latent_in, INPUTS[1]: self._onehot[i : i + 1],
+                        INPUTS[2]: self._size_in} for i in range(len(self.grasp_types))]
+        self._decoded: dict[tuple[int, float, bytes | None], tuple[float, ...]] = {}
 
     @classmethod
     def load(cls, path: str | Path | None = None, *, threads: int = 1) -> PostureDecoder:
@@ -106,7 +117,10 @@ class PostureDecoder:
         """One posture. ``latent`` defaults to the prior's mean (zeros).
 
         This is the control loop's per-frame call, so it works on Python floats rather
-        than small numpy arrays (a third of the time); it matches ``decode_batch``.
+        than small numpy arrays, and it keeps the targets of the last :data:`DECODE_CACHE`
+        distinct inputs (a held grasp asks for the same size frame after frame): the model
+        is a pure function of its inputs, so a kept result is the one the session would
+        give again. It matches ``decode_batch``.
         """
         index = self._index(grasp_type)
         size = float(grasp_size_m)
@@ -114,20 +128,27 @@ class PostureDecoder:
             raise ValueError(f"grasp size must be finite (metres), got {grasp_size_m!r}")
         lo, hi = self.size_range
         used = min(max(size, lo), hi)
-        feed = {
-            INPUTS[0]: np.array([self._zero_latent if latent is None else self._latent(latent)],
-                                np.float32),
-            INPUTS[1]: self._onehot[index : index + 1],
-            INPUTS[2]: np.array([[used]], np.float32),
-        }
-        row = self._session.run(self._output, feed)[0][0].tolist()
-        targets = {}
-        for name, value, low, high in zip(POSTURE_ACTUATORS, row, self._lower, self._upper,
-                                          strict=True):
-            if not math.isfinite(value):
-                raise ModelError(f"{self.source}: the model produced non-finite joint targets")
-            targets[name] = min(max(value, low), high)
-        return Posture(targets, used, used != size)
+        values = None if latent is None else self._latent(latent)
+        # The latent by its bits: -0.0 and 0.0 are one dict key but not one model input.
+        key = (index, used, None if values is None else struct.pack(f"<{len(values)}d", *values))
+        row = self._decoded.get(key)
+        if row is None:
+            row = self._infer(index, used, values)
+            if len(self._decoded) >= DECODE_CACHE:
+                self._decoded.clear()
+            self._decoded[key] = row
+        return Posture(dict(zip(POSTURE_ACTUATORS, row, strict=True)), used, used != size)
+
+    def _infer(self, index: int, size: float, latent: list[float] | None) -> tuple[float, ...]:
+        """The session's targets for one input, clamped into ``ACTUATOR_RANGES``."""
+        with self._lock:  # the inputs are shared buffers
+            self._latent_in[0] = self._zero_latent if latent is None else latent
+            self._size_in[0, 0] = size
+            row = self._session.run(self._output, self._feeds[index])[0][0].tolist()
+        if not all(map(math.isfinite, row)):
+            raise ModelError(f"{self.source}: the model produced non-finite joint targets")
+        return tuple(min(max(value, low), high)
+                     for value, low, high in zip(row, self._lower, self._upper, strict=True))
 
     def _latent(self, latent: ArrayLike) -> list[float]:
         values: list[float] = np.asarray(latent, dtype=np.float64).ravel().tolist()

@@ -16,6 +16,7 @@ from onnx import TensorProto, helper
 
 from rh8d.description import ACTUATOR_RANGES, POSTURE_ACTUATORS
 from synergy import ModelError, PostureDecoder
+from synergy import decoder as decoder_module
 from synergy.cli import main
 from synergy.dataset import GraspSet
 from synergy.evaluate import evaluate
@@ -127,6 +128,48 @@ def test_batch_decoding_agrees_with_single_decoding(
     np.testing.assert_allclose(batch, single, atol=1e-5)
     by_index = DECODER.decode_batch([GRASP_TYPES.index(t) for t in types], sizes, np.array(zs))
     np.testing.assert_array_equal(by_index, batch)
+
+
+def _session_targets(name: str, size: float, latent: tuple[float, float] | None) -> list[float]:
+    """What decode must give: one run of the session on freshly made inputs, clamped."""
+    lo, hi = DECODER.size_range
+    z = [0.0, 0.0] if latent is None else [min(max(v, -5.0), 5.0) for v in latent]
+    feed = {"latent": np.array([z], np.float32),
+            "grasp_type_onehot": np.eye(len(GRASP_TYPES), dtype=np.float32)[
+                [DECODER.grasp_types.index(name)]],
+            "grasp_size_m": np.array([[min(max(size, lo), hi)]], np.float32)}
+    row = DECODER._session.run(["posture_rad"], feed)[0][0].tolist()
+    return [min(max(v, a), b) for v, a, b in zip(row, LOWER.tolist(), UPPER.tolist(), strict=True)]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(GRASP_TYPES), st.floats(0.0, 0.2),
+                          st.none() | latents | st.sampled_from([(0.0, -0.0), (-0.0, 0.0)])),
+                min_size=1, max_size=12),
+       st.integers(1, 4))
+def test_decoding_again_gives_exactly_what_the_session_gives(
+    requests: list[tuple[str, float, tuple[float, float] | None]], limit: int
+) -> None:
+    """Kept results (every request twice, the keep limit small enough to be reached and
+    cleared) are the session's own, to the bit, for every input including signed zeros."""
+    fresh = PostureDecoder.load()
+    saved, decoder_module.DECODE_CACHE = decoder_module.DECODE_CACHE, limit
+    try:
+        # Each request twice, and at a size 0.2 mm on: a near input is not the same input.
+        near = [(name, size + 2e-4, latent) for name, size, latent in requests]
+        for name, size, latent in requests + near + requests:
+            got = fresh.decode(name, size, latent)
+            assert list(got.targets.values()) == _session_targets(name, size, latent)
+            assert list(got.targets) == list(POSTURE_ACTUATORS)
+            assert len(fresh._decoded) <= limit
+    finally:
+        decoder_module.DECODE_CACHE = saved
+
+
+def test_a_decoded_posture_is_the_callers_to_change() -> None:
+    first = DECODER.decode("tripod", 0.061)
+    first.targets["thumb_flexion"] = 99.0
+    assert DECODER.decode("tripod", 0.061).targets["thumb_flexion"] != 99.0
 
 
 def test_bad_requests_raise_value_errors() -> None:
