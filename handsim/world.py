@@ -61,15 +61,30 @@ def _ramp_steps(ramp_s: float) -> int:
     return round(ramp_s / TIMESTEP_S)
 
 
+_FRACTIONS: dict[int, FloatArray] = {}
+
+
 def _ramp_fractions(steps: int) -> FloatArray:
-    """The fraction of a ramp done after each of its ``steps`` steps: 1/steps .. 1."""
-    return np.arange(1, steps + 1) / steps
+    """The fraction of a ramp done after each of its ``steps`` steps: 1/steps .. 1, a column
+    (steps, 1) made once per length (read-only)."""
+    fractions = _FRACTIONS.get(steps)
+    if fractions is None:
+        fractions = (np.arange(1, steps + 1) / steps)[:, None]
+        fractions.flags.writeable = False
+        _FRACTIONS[steps] = fractions
+    return fractions
 
 
-def _next_row(ramp: tuple[FloatArray, int]) -> tuple[FloatArray, tuple[FloatArray, int] | None]:
-    """A ramp's row for this step, and the ramp left after it (None when it is done)."""
-    rows, done = ramp
-    return rows[done], (None if done + 1 >= len(rows) else (rows, done + 1))
+class _Ramp:
+    """Rows to write into views of MuJoCo's data, one row per coming step, and how many of
+    them are done: what a ramp leaves the stepping to do."""
+
+    __slots__ = ("columns", "done", "length")
+
+    def __init__(self, columns: list[tuple[FloatArray, FloatArray]]) -> None:
+        self.columns = columns  # (view into the data, its rows)
+        self.done = 0
+        self.length = len(columns[0][1])
 
 
 def _least_distance(m: mujoco.MjModel, d: mujoco.MjData, geoms: Sequence[int],
@@ -85,14 +100,19 @@ def _as_array(values: Vec, shape: tuple[int, ...],
     arr = np.asarray(values, dtype=np.float64)
     if arr.shape != shape:
         raise WorldError(f"{what} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise WorldError(f"{what} must be finite, got {arr}")
     return arr
 
 
+def _norm(v: FloatArray) -> float:
+    """``np.linalg.norm`` of a vector, computed as numpy does (its dot, then the root)."""
+    return math.sqrt(v.dot(v))
+
+
 def _unit_quat(quat: Vec) -> FloatArray:
     q = _as_array(quat, (4,), "quaternion")
-    norm = float(np.linalg.norm(q))
+    norm = _norm(q)
     if norm < 1e-9:
         raise WorldError("quaternion must not be zero")
     return q / norm
@@ -146,13 +166,30 @@ class World:
             leader = self._qpos_adr(f"{'ring' if finger == 'little' else finger}_proximal")
             for part, coef in zip(("proximal", "medial", "distal"), coupling, strict=True):
                 self._coupled.append((self._qpos_adr(f"{finger}_{part}"), leader, coef))
+        self._geom_finger_list: list[int] = self._geom_finger.tolist()
         self._push = np.zeros(3)
         self._hold: tuple[FloatArray, float] | None = None
-        self._ramp: tuple[FloatArray, int] | None = None  # the targets per step, steps done
-        self._flange_ramp: tuple[FloatArray, int] | None = None  # rows of pos + quat, done
+        self._ramp: _Ramp | None = None  # the actuator targets per step
+        self._flange_ramp: _Ramp | None = None  # the flange's position and quaternion per step
         self._mass_added = False  # add_mass changed the model: a reset rebuilds it
         self._support_geoms = frozenset(m.geom(name).id for name in SUPPORTS)
-        mujoco.mj_forward(m, self.data)
+        # Views into the engine's arrays that the stepping writes or reads every step.
+        d = self.data
+        self._ctrl = d.ctrl
+        self._mocap_pos = d.mocap_pos[self._mocap]
+        self._mocap_quat = d.mocap_quat[self._mocap]
+        self._xfrc = d.xfrc_applied[self._object_body]
+        self._obj_pos = d.qpos[self._obj_qadr:self._obj_qadr + 3]
+        self._obj_vel = d.qvel[self._obj_vadr:self._obj_vadr + 3]
+        self._obj_spin = d.qvel[self._obj_vadr + 3:self._obj_vadr + 6]
+        self._obj_rot = d.xmat[self._object_body].reshape(3, 3)
+        self._wrench = np.zeros(6)
+        # The pad forces of the state after the last step or reset, once computed: the
+        # sensor board and the recorder both read them each frame.
+        self._state = 0  # counts the changes of state: steps and resets
+        self._pads_of: tuple[int, float] | None = None
+        self._pads = np.zeros((5, 3))
+        mujoco.mj_forward(m, d)
 
     def _qpos_adr(self, joint: str) -> int:
         return int(self.model.jnt_qposadr[self.model.joint(joint).id])
@@ -202,6 +239,7 @@ class World:
         self.set_actuator_targets(q)
         self._set_hand_joints(d, np.clip(q, self._ctrl_lo, self._ctrl_hi))
         mujoco.mj_forward(self.model, d)
+        self._state += 1
 
     def _set_hand_joints(self, d: mujoco.MjData, q8: FloatArray) -> None:
         """Put the hand's joints in ``d`` at a posture, coupled phalanges included."""
@@ -222,18 +260,51 @@ class World:
         return TIMESTEP_S
 
     def step(self, n: int = 1) -> None:
-        """Advance the physics by ``n`` steps of ``TIMESTEP_S``."""
-        done = 0
-        while done < n and (self._hold is not None or self._ramp is not None
-                            or self._flange_ramp is not None):
-            self._apply_person_force()  # per step from Python only while something changes
-            self._advance_ramp()
-            self._advance_flange_ramp()
-            mujoco.mj_step(self.model, self.data)
-            done += 1
-        if done < n:
-            self._apply_person_force()
-            mujoco.mj_step(self.model, self.data, nstep=n - done)
+        """Advance the physics by ``n`` steps of ``TIMESTEP_S``.
+
+        Steps go one at a time from Python only while something changes per step (a ramp's
+        next row, the person's spring); the rest go to MuJoCo in one call.
+        """
+        if n <= 0:
+            return
+        self._state += 1
+        ramps = [r for r in (self._ramp, self._flange_ramp) if r is not None]
+        if self._hold is not None:
+            self._step_each(n, ramps, self._hold)
+            return
+        self._xfrc[:3] = self._push  # constant while nobody holds the object
+        self._xfrc[3:] = 0.0
+        ramped = min(n, max((r.length - r.done for r in ramps), default=0))
+        if ramped:
+            self._step_each(ramped, ramps, None)
+        if ramped < n:
+            mujoco.mj_step(self.model, self.data, nstep=n - ramped)
+
+    def _step_each(self, n: int, ramps: list[_Ramp],
+                   hold: tuple[FloatArray, float] | None) -> None:
+        """``n`` single steps, each after the person's force (with a ``hold``) and every
+        ramp's next row are written; the ramps that run out are dropped."""
+        m, d, step = self.model, self.data, mujoco.mj_step
+        writes = [(view, rows[r.done:r.done + n]) for r in ramps for view, rows in r.columns]
+        if hold is None and all(len(rows) == n for _, rows in writes):
+            for i in range(n):  # the common case: every ramp has a row for every step
+                for view, rows in writes:
+                    view[:] = rows[i]
+                step(m, d)
+        else:
+            for i in range(n):
+                if hold is not None:
+                    self._apply_person_hold(*hold)
+                for view, rows in writes:
+                    if i < len(rows):
+                        view[:] = rows[i]
+                step(m, d)
+        for r in ramps:
+            r.done += n
+        if self._ramp is not None and self._ramp.done >= self._ramp.length:
+            self._ramp = None
+        if self._flange_ramp is not None and self._flange_ramp.done >= self._flange_ramp.length:
+            self._flange_ramp = None
 
     def set_actuator_targets(self, q8: Vec, ramp_s: float = 0.0) -> None:
         """Position targets of the eight actuators in radians (clipped to their ranges).
@@ -244,16 +315,12 @@ class World:
         """
         q = np.clip(_as_array(q8, (8,), "q8"), self._ctrl_lo, self._ctrl_hi)
         steps = _ramp_steps(ramp_s)
-        if steps <= 1 or np.array_equal(q, self.data.ctrl):
+        if steps <= 1 or (q == self._ctrl).all():
             self._ramp = None
-            self.data.ctrl[:] = q
+            self._ctrl[:] = q
         else:  # every step's targets at once: stepping then only copies a row
-            start = np.array(self.data.ctrl)
-            self._ramp = (start + (q - start) * _ramp_fractions(steps)[:, None], 0)
-
-    def _advance_ramp(self) -> None:
-        if self._ramp is not None:
-            self.data.ctrl[:], self._ramp = _next_row(self._ramp)
+            start = np.array(self._ctrl)
+            self._ramp = _Ramp([(self._ctrl, start + (q - start) * _ramp_fractions(steps))])
 
     def actuator_targets(self) -> FloatArray:
         """The eight position targets the actuators track now, radians."""
@@ -310,21 +377,15 @@ class World:
         steps = _ramp_steps(ramp_s)
         if steps <= 1:
             self._flange_ramp = None
-            self.data.mocap_pos[self._mocap] = target
-            self.data.mocap_quat[self._mocap] = turn
+            self._mocap_pos[:] = target
+            self._mocap_quat[:] = turn
             return
-        start_pos = np.array(self.data.mocap_pos[self._mocap])
+        start_pos = np.array(self._mocap_pos)
         fractions = _ramp_fractions(steps)
-        rows = np.concatenate([start_pos + (target - start_pos) * fractions[:, None],
-                               slerp(np.array(self.data.mocap_quat[self._mocap]), turn,
-                                     fractions)], axis=1)
-        self._flange_ramp = (rows, 0)
-
-    def _advance_flange_ramp(self) -> None:
-        if self._flange_ramp is not None:
-            row, self._flange_ramp = _next_row(self._flange_ramp)
-            self.data.mocap_pos[self._mocap] = row[:3]
-            self.data.mocap_quat[self._mocap] = row[3:]
+        self._flange_ramp = _Ramp([
+            (self._mocap_pos, start_pos + (target - start_pos) * fractions),
+            (self._mocap_quat, slerp(np.array(self._mocap_quat), turn, fractions[:, 0])),
+        ])
 
     def flange_target(self) -> Pose:
         """The commanded flange pose."""
@@ -501,56 +562,84 @@ class World:
         """The force the person applies now, N (world)."""
         return np.array(self.data.xfrc_applied[self._object_body, :3])
 
-    def _apply_person_force(self) -> None:
-        force = self._push
-        if self._hold is not None:
-            target, cap = self._hold
-            d = self.data
-            pos = d.qpos[self._obj_qadr:self._obj_qadr + 3]
-            vel = d.qvel[self._obj_vadr:self._obj_vadr + 3]
-            weight = -self.object_mass() * self.model.opt.gravity
-            force = weight + _PERSON_STIFFNESS * (target - pos) - _PERSON_DAMPING * vel
-            norm = float(np.linalg.norm(force))
-            if norm > cap:
-                force = force * (cap / norm)
-            rot = d.xmat[self._object_body].reshape(3, 3)
-            spin = rot @ d.qvel[self._obj_vadr + 3:self._obj_vadr + 6]  # world frame
-            torque = (_PERSON_TILT_STIFFNESS * np.cross(rot[:, 2], (0.0, 0.0, 1.0))
-                      - _PERSON_TILT_DAMPING * spin)
-            limit = cap * _PERSON_GRIP_M
-            size = float(np.linalg.norm(torque))
-            if size > limit:
-                torque = torque * (limit / size)
-        else:
-            torque = np.zeros(3)
-        self.data.xfrc_applied[self._object_body, :3] = force
-        self.data.xfrc_applied[self._object_body, 3:] = torque
+    def _apply_person_hold(self, target: FloatArray, cap: float) -> None:
+        """The held object's spring-damper force and upright torque for the coming step."""
+        weight = -self.object_mass() * self.model.opt.gravity
+        force = (weight + _PERSON_STIFFNESS * (target - self._obj_pos)
+                 - _PERSON_DAMPING * self._obj_vel)
+        norm = _norm(force)
+        if norm > cap:
+            force = force * (cap / norm)
+        rot = self._obj_rot
+        spin = rot @ self._obj_spin  # world frame
+        # The object's axis cross world z, as np.cross computes it (same products, same order).
+        a0, a1, a2 = rot[0, 2], rot[1, 2], rot[2, 2]
+        tilt = np.array((a1 * 1.0 - a2 * 0.0, a2 * 0.0 - a0 * 1.0, a0 * 0.0 - a1 * 0.0))
+        torque = _PERSON_TILT_STIFFNESS * tilt - _PERSON_TILT_DAMPING * spin
+        limit = cap * _PERSON_GRIP_M
+        size = _norm(torque)
+        if size > limit:
+            torque = torque * (limit / size)
+        self._xfrc[:3] = force
+        self._xfrc[3:] = torque
 
     def pad_forces(self) -> FloatArray:
         """The contact force on each pad (5, 3) N, in its pad frame (x = outward normal).
 
         Sums the contact forces the world exerts on the distal link and pad of each finger,
         so pressing on a pad gives a negative x; tangential forces are y and z. The ring and
-        little fingers report too.
+        little fingers report too. Computed once per physics state (the sensor board and the
+        recorder read the same frame); each call returns its own copy.
         """
         m, d = self.model, self.data
-        out = np.zeros((5, 3))
-        wrench = np.zeros(6)
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            f1, f2 = self._geom_finger[contact.geom1], self._geom_finger[contact.geom2]
-            if f1 < 0 and f2 < 0:
-                continue
-            mujoco.mj_contactForce(m, d, i, wrench)
-            # The contact frame's rows are its axes; the force acts on geom2 along +normal.
-            on_geom2 = contact.frame.reshape(3, 3).T @ wrench[:3]
-            if f2 >= 0:
-                out[f2] += on_geom2
-            if f1 >= 0:
-                out[f1] -= on_geom2
-        rot = d.site_xmat[self._pad_sites].reshape(5, 3, 3)
-        in_pads: FloatArray = np.einsum("fji,fj->fi", rot, out)
-        return in_pads
+        state = (self._state, d.time)  # the time too: a caller may step ``data`` itself
+        if state != self._pads_of:
+            self._pads = self._sum_pad_forces(m, d)
+            self._pads_of = state
+        return self._pads.copy()
+
+    def _sum_pad_forces(self, m: mujoco.MjModel, d: mujoco.MjData) -> FloatArray:
+        """The pad forces (5, 3) in their pad frames, summed in floats.
+
+        Every sum is numpy's (``frame.T @ force`` per contact, added to its finger in
+        contact order, then ``einsum("fji,fj->fi")`` into the pad frames): each starts at
+        0.0 and adds the products in order, which is what those give on three terms,
+        without their per-call cost.
+        """
+        totals: list[list[float] | None] = [None] * 5
+        if d.ncon:
+            contacts, wrench, finger_of = d.contact, self._wrench, self._geom_finger_list
+            frames: list[list[float]] | None = None
+            for i, (g1, g2) in enumerate(contacts.geom.tolist()):
+                f1, f2 = finger_of[g1], finger_of[g2]
+                if f1 < 0 and f2 < 0:
+                    continue
+                if frames is None:
+                    frames = contacts.frame.tolist()
+                mujoco.mj_contactForce(m, d, i, wrench)
+                w0, w1, w2 = wrench[:3].tolist()
+                # The frame's rows are its axes; the force acts on geom2 along +normal.
+                a = frames[i]
+                on0 = 0.0 + a[0] * w0 + a[3] * w1 + a[6] * w2
+                on1 = 0.0 + a[1] * w0 + a[4] * w1 + a[7] * w2
+                on2 = 0.0 + a[2] * w0 + a[5] * w1 + a[8] * w2
+                if f2 >= 0:
+                    t = totals[f2] or [0.0, 0.0, 0.0]
+                    totals[f2] = [t[0] + on0, t[1] + on1, t[2] + on2]
+                if f1 >= 0:
+                    t = totals[f1] or [0.0, 0.0, 0.0]
+                    totals[f1] = [t[0] - on0, t[1] - on1, t[2] - on2]
+        out = [0.0] * 15  # a pad without contact: every product sums to 0.0
+        rot: list[list[float]] | None = None
+        for f, total in enumerate(totals):
+            if total is not None:
+                if rot is None:
+                    rot = d.site_xmat.tolist()
+                r, (o0, o1, o2) = rot[self._pad_sites[f]], total
+                out[3 * f:3 * f + 3] = (0.0 + r[0] * o0 + r[3] * o1 + r[6] * o2,
+                                        0.0 + r[1] * o0 + r[4] * o1 + r[7] * o2,
+                                        0.0 + r[2] * o0 + r[5] * o1 + r[8] * o2)
+        return np.array(out).reshape(5, 3)
 
     def stall_pad_force(self, finger: str = "index", closure: float = 0.5) -> float:
         """Pad-normal force (N) a finger's actuator presses at full stall at a closure fraction.

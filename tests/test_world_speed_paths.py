@@ -8,12 +8,18 @@ experiments' outcomes are pinned to the last digit.
 
 from __future__ import annotations
 
+import functools
+from typing import Any
+
 import mujoco
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from handsim.rotations import slerp
+from experiments.scripted import TRIPOD_FIRM, TRIPOD_OPEN, place_open_hand, scripted_grasp
+from handsim.rotations import quat_from_rpy, slerp
+from handsim.world import TIMESTEP_S, World
+from rh8d import description as desc
 
 unit = st.floats(-1.0, 1.0, allow_nan=False)
 quats = st.lists(unit, min_size=4, max_size=4).filter(lambda q: np.linalg.norm(q) > 1e-3)
@@ -57,3 +63,218 @@ def test_slerp_gives_the_bits_of_the_np_cross_formula(
         got, want = slerp(q0, q1, f), _slerp_reference(q0, q1, f)
         assert got.shape == want.shape
         assert got.tobytes() == want.tobytes()
+
+
+# -- the world: stepping, ramps, the person, the pad forces ---------------------------------
+
+@functools.cache
+def _worlds() -> tuple[World, World]:
+    """Two bottle worlds, reset by each example (building one takes most of a second)."""
+    return World("bottle"), World("bottle")
+
+
+def _state(world: World) -> bytes:
+    """Everything of the engine's data that the stepping writes or integrates."""
+    d = world.data
+    return b"".join(np.asarray(a).tobytes() for a in (
+        d.time, d.qpos, d.qvel, d.act, d.ctrl, d.mocap_pos, d.mocap_quat, d.xfrc_applied,
+        d.qacc_warmstart, world.model.actuator_forcerange))
+
+
+def _pad_forces_reference(world: World) -> np.ndarray:
+    """The pad forces as first written: a loop over the contacts with numpy's sums."""
+    m, d = world.model, world.data
+    finger_of = np.full(m.ngeom, -1)
+    for i, finger in enumerate(desc.FINGERS):
+        for link in (f"{finger}_tip", f"{finger}_pad"):
+            finger_of[m.geom_bodyid == mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, link)] = i
+    sites = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{f}_pad") for f in desc.FINGERS]
+    out, wrench = np.zeros((5, 3)), np.zeros(6)
+    for i in range(d.ncon):
+        contact = d.contact[i]
+        f1, f2 = finger_of[contact.geom1], finger_of[contact.geom2]
+        if f1 < 0 and f2 < 0:
+            continue
+        mujoco.mj_contactForce(m, d, i, wrench)
+        on_geom2 = contact.frame.reshape(3, 3).T @ wrench[:3]
+        if f2 >= 0:
+            out[f2] += on_geom2
+        if f1 >= 0:
+            out[f1] -= on_geom2
+    rot = d.site_xmat[sites].reshape(5, 3, 3)
+    result: np.ndarray = np.einsum("fji,fj->fi", rot, out)
+    return result
+
+
+def _person_force_reference(world: World, target: np.ndarray, cap: float) -> np.ndarray:
+    """The held object's force and torque (6,) as first written (np.cross, np.linalg.norm)."""
+    d, body = world.data, world.model.body("object").id
+    adr = world.model.jnt_qposadr[world.model.joint("object").id]
+    vadr = world.model.jnt_dofadr[world.model.joint("object").id]
+    weight = -world.object_mass() * world.model.opt.gravity
+    force = weight + 300.0 * (target - d.qpos[adr:adr + 3]) - 20.0 * d.qvel[vadr:vadr + 3]
+    norm = float(np.linalg.norm(force))
+    if norm > cap:
+        force = force * (cap / norm)
+    rot = d.xmat[body].reshape(3, 3)
+    spin = rot @ d.qvel[vadr + 3:vadr + 6]
+    torque = 0.05 * np.cross(rot[:, 2], (0.0, 0.0, 1.0)) - 0.002 * spin
+    size = float(np.linalg.norm(torque))
+    if size > cap * 0.03:
+        torque = torque * (cap * 0.03 / size)
+    return np.concatenate([force, torque])
+
+
+ramps = st.sampled_from([0.0, TIMESTEP_S, 2 * TIMESTEP_S, 0.01, 0.02, 0.05])
+commands = st.one_of(
+    st.tuples(st.just("targets"), st.lists(st.floats(0.0, 1.0), min_size=8, max_size=8),
+              ramps),
+    st.tuples(st.just("flange"), st.lists(st.floats(-0.01, 0.01), min_size=3, max_size=3),
+              st.floats(-0.3, 0.3), ramps),
+    st.tuples(st.just("hold"), st.floats(-0.01, 0.02), st.floats(0.5, 10.0)),
+    st.tuples(st.just("push"), st.floats(-5.0, 5.0)),
+    st.tuples(st.just("let_go")),
+    st.tuples(st.just("step"), st.integers(0, 30)),
+)
+
+
+def _apply(world: World, command: tuple[Any, ...], single_steps: bool) -> None:
+    kind = command[0]
+    if kind == "targets":
+        lo, hi = world.actuator_ranges()
+        world.set_actuator_targets(lo + np.array(command[1]) * (hi - lo), ramp_s=command[2])
+    elif kind == "flange":
+        here = world.flange_target()
+        turn = np.zeros(4)
+        mujoco.mju_mulQuat(turn, quat_from_rpy((0.0, 0.0, command[2])), here.quat)
+        world.set_flange_pose(here.pos + np.array(command[1]), turn, ramp_s=command[3])
+    elif kind == "hold":
+        world.person_hold(world.object_pose().pos + np.array([0.0, 0.0, command[1]]),
+                          max_force_n=command[2])
+    elif kind == "push":
+        world.person_push((0.0, 0.0, command[1]))
+    elif kind == "let_go":
+        world.person_let_go()
+    elif single_steps:
+        for _ in range(command[1]):
+            world.step(1)
+    else:
+        world.step(command[1])
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(commands, min_size=1, max_size=14))
+def test_stepping_n_at_once_gives_the_bits_of_n_single_steps(
+        program: list[tuple[Any, ...]]) -> None:
+    """Ramps of any length, started and cut off anywhere, the person holding, pushing or
+    not: ``step(n)`` (rows written in one loop, ramp-free steps in one MuJoCo call) is
+    ``step(1)`` n times, to the bit."""
+    at_once, one_by_one = _worlds()
+    for world in (at_once, one_by_one):
+        place_open_hand(world)
+        world.set_actuator_targets(TRIPOD_FIRM, ramp_s=0.04)  # closing on the bottle
+    for command in program:
+        _apply(at_once, command, single_steps=False)
+        _apply(one_by_one, command, single_steps=True)
+        assert _state(at_once) == _state(one_by_one), command
+        assert at_once.pad_forces().tobytes() == one_by_one.pad_forces().tobytes()
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.floats(0.0, 1.0), min_size=8, max_size=8),
+       st.lists(st.floats(-0.01, 0.01), min_size=3, max_size=3), st.floats(-0.5, 0.5),
+       st.integers(2, 25), st.integers(2, 25))
+def test_a_ramp_writes_its_rows_one_per_step(
+        q: list[float], offset: list[float], yaw: float, target_steps: int,
+        flange_steps: int) -> None:
+    """Each step first writes the ramps' next rows: ``start + (goal - start) k/steps`` for
+    the targets and the flange position, ``slerp(start, goal, k/steps)`` for its turn."""
+    world, _ = _worlds()
+    world.reset()
+    lo, hi = world.actuator_ranges()
+    goal = lo + np.array(q) * (hi - lo)
+    start_q, start = world.actuator_targets(), world.flange_target()
+    turn = quat_from_rpy((0.0, 0.0, yaw))
+    turn = turn / np.linalg.norm(turn)  # the world takes the unit quaternion
+    world.set_actuator_targets(goal, ramp_s=target_steps * TIMESTEP_S)
+    world.set_flange_pose(start.pos + np.array(offset), turn, ramp_s=flange_steps * TIMESTEP_S)
+    fq = np.arange(1, target_steps + 1) / target_steps
+    ff = np.arange(1, flange_steps + 1) / flange_steps
+    quats = slerp(start.quat, turn, ff)
+    for k in range(max(target_steps, flange_steps) + 2):
+        world.step(1)
+        want_q = start_q + (goal - start_q) * fq[min(k, target_steps - 1)]
+        want_pos = start.pos + (start.pos + np.array(offset) - start.pos) * ff[
+            min(k, flange_steps - 1)]
+        assert world.actuator_targets().tobytes() == want_q.tobytes()
+        assert world.flange_target().pos.tobytes() == want_pos.tobytes()
+        assert world.flange_target().quat.tobytes() == quats[min(k, flange_steps - 1)].tobytes()
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(-0.02, 0.03), st.floats(0.3, 10.0), st.integers(1, 40))
+def test_the_persons_hold_is_the_np_cross_formula_each_step(
+        dz: float, cap: float, steps: int) -> None:
+    """The spring-damper force and the upright torque written before each held step are
+    the first formula's (with np.cross and np.linalg.norm), to the bit."""
+    world, _ = _worlds()
+    scripted_grasp(world)
+    target = world.object_pose().pos + np.array([0.0, 0.0, dz])
+    world.person_hold(target, max_force_n=cap)
+    for _ in range(steps):
+        want = _person_force_reference(world, target, cap)
+        world.step(1)
+        assert world.data.xfrc_applied[world.model.body("object").id].tobytes() == want.tobytes()
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.floats(0.0, 1.0), min_size=8, max_size=8), st.integers(0, 300),
+       st.floats(-6.0, 6.0))
+def test_the_pad_forces_are_the_numpy_sums_and_each_state_is_computed_once(
+        squeeze: list[float], steps: int, push_n: float) -> None:
+    """Random grasps (the firm tripod scaled anywhere between open and twice as firm), a
+    person pushing, any time after: the cached pad forces are a fresh computation's bits,
+    whether read once or again, after a step, a reset or a step made on ``data`` directly."""
+    world, _ = _worlds()
+    scripted_grasp(world, TRIPOD_OPEN + 2 * np.array(squeeze) * (TRIPOD_FIRM - TRIPOD_OPEN))
+    world.person_push((0.0, 0.0, push_n))
+    world.step(steps)
+    first = world.pad_forces()
+    assert first.tobytes() == _pad_forces_reference(world).tobytes()
+    first[:] = 99.0  # the caller's copy: the world's is untouched
+    assert world.pad_forces().tobytes() == _pad_forces_reference(world).tobytes()
+    mujoco.mj_step(world.model, world.data)  # behind the world's back
+    assert world.pad_forces().tobytes() == _pad_forces_reference(world).tobytes()
+    world.step(1)
+    assert world.pad_forces().tobytes() == _pad_forces_reference(world).tobytes()
+    world.reset()
+    assert world.pad_forces().tobytes() == _pad_forces_reference(world).tobytes()
+    assert not world.pad_forces().any()
+
+
+def test_the_pad_forces_are_read_once_per_state() -> None:
+    """Two reads of one state compute the sums once (the board and the recorder share them)."""
+    world, _ = _worlds()
+    scripted_grasp(world)
+    calls = []
+    real = world._sum_pad_forces
+
+    def counting(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+        calls.append(d.time)
+        return real(m, d)
+
+    world._sum_pad_forces = counting  # type: ignore[method-assign]
+    try:
+        world.pad_forces()
+        world.pad_forces()
+        assert len(calls) == 1
+        world.step(1)
+        world.pad_forces()
+        world.pad_forces()
+        assert len(calls) == 2
+        world.step(0)  # no step: the same state
+        world.pad_forces()
+        assert len(calls) == 2
+    finally:
+        del world._sum_pad_forces
+    assert np.any(world.pad_forces() != 0.0)
