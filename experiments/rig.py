@@ -45,6 +45,8 @@ from synergy import PostureDecoder
 
 #: Wall seconds the simulation waits for the controller's write before stepping anyway.
 LOCKSTEP_TIMEOUT_S = 0.5
+#: Wall seconds a stopped controller's thread is given to end after its last frame.
+CLOSE_WAIT_S = 5.0
 #: Wall seconds without a sensor frame before the drivers call the stream stale (generous:
 #: the machine may be busy; the law's own staleness check runs on the board's clock).
 STALE_AFTER_S = 2.0
@@ -169,7 +171,11 @@ class VirtualRig:
         self.hand.set_current_limits({name: CURRENT_LIMIT_MA for name in ACTUATORS})
         # The decoder drives the other seven joints; without a goal the wrist rotation's
         # servo has torque off and the hand swings about the forearm (the chips can: 90 deg).
+        writes = self.sim.hand.goal_writes
         self.hand.command({"wrist_rotation": 0.0})
+        # Applied before the first frame: on ptys the bus thread applies it a little later,
+        # and counted then it would pass for the controller's answer to a frame (lockstep).
+        self.sim.hand.wait_goal_write(writes, LOCKSTEP_TIMEOUT_S)
         inline = self.transport == "memory"
         self.sensors = FTS3(self.sim.sensor_port, stale_after_s=STALE_AFTER_S,
                             reader_thread=not inline)
@@ -209,9 +215,10 @@ class VirtualRig:
     def stop_controller(self) -> None:
         """Stop the controller, frames still running (its thread waits for the next one).
 
-        One frame normally suffices: the controller answers it and sees the stop. Another
-        frame runs only if it has not closed ``LOCKSTEP_TIMEOUT_S`` later, since a frame
-        nobody answers costs that much wall time in the lockstep wait.
+        One frame suffices: the controller answers it and sees the stop. Its thread is then
+        given ``CLOSE_WAIT_S`` to end (a busy machine may take long to close the log), and
+        only one that is still running, waiting for a frame, gets more, each
+        ``LOCKSTEP_TIMEOUT_S`` apart since a frame nobody answers costs that much wall time.
         """
         controller, self.controller = self.controller, None
         if controller is None:
@@ -232,6 +239,8 @@ class VirtualRig:
                 error.append(err)
         closer = threading.Thread(target=close, name="controller-close")
         closer.start()
+        self.sim.step_frame()
+        closer.join(CLOSE_WAIT_S)
         while closer.is_alive():
             self.sim.step_frame()
             closer.join(LOCKSTEP_TIMEOUT_S)
