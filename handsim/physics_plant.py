@@ -59,6 +59,12 @@ class PhysicsPlant:
         self._tick_at_lower = np.array([j.tick_at_lower for j in joints], dtype=np.float64)
         self._rad_per_tick = np.array([j.rad_per_tick for j in joints])
         self._speed_unit_ticks_s = cal.speed_unit_ticks_s
+        # The same numbers as floats, for the readings' per-servo arithmetic.
+        self._servo_constants = list(zip(
+            self._lower_rad.tolist(), self._upper_rad.tolist(), self._tick_at_lower.tolist(),
+            self._rad_per_tick.tolist(), strict=True))
+        self._stall = world.stall_torques()  # the hand's: the same after any world reset
+        self._stall_list: list[float] = self._stall.tolist()
         self._commands: list[ServoCommand | None] = [None] * len(ACTUATORS)
         self._plan_commands()
         self._thermal = [ThermalModel() for _ in ACTUATORS]
@@ -67,7 +73,7 @@ class PhysicsPlant:
     def sync(self) -> None:
         """Take the world's posture as the servos' setpoints (after a world reset)."""
         self._setpoint = self.world.actuator_positions()
-        self._readings = self._read(0.0)
+        self._readings = self._read(0.0, self._setpoint)
 
     def command(self, index: int, command: ServoCommand) -> None:
         """Actuator ``index``'s goal registers; applied at the next :meth:`advance`."""
@@ -87,9 +93,11 @@ class PhysicsPlant:
                              NO_LOAD_SPEED_TICKS_S)
                 effort[i] = min(cmd.effort_cap_ma / STALL_CURRENT_MA, 1.0)
         self._enabled = enabled
+        self._all_enabled = bool(enabled.all())
         self._goal_rad = self._lower_rad + (ticks - self._tick_at_lower) * self._rad_per_tick
         self._reach_rad_s = top * np.abs(self._rad_per_tick)
         self._effort = effort
+        self._effort_torque = effort * self._stall  # the torque limits the efforts ask for
         self._planned = True
 
     def advance(self, dt: float) -> None:
@@ -97,42 +105,54 @@ class PhysicsPlant:
         if not self._planned:
             self._plan_commands()
         world = self.world
+        position = world.actuator_positions()  # nothing below moves the joints
         reach = self._reach_rad_s * dt
         moved = self._setpoint + np.minimum(np.maximum(self._goal_rad - self._setpoint, -reach),
                                             reach)
-        setpoint = np.where(self._enabled, moved, world.actuator_positions())
-        if not np.array_equal(self._effort * world.stall_torques(),
-                              world.actuator_force_limits()):
+        setpoint = moved if self._all_enabled else np.where(self._enabled, moved, position)
+        if not (self._effort_torque == world.actuator_force_limits()).all():
             world.set_effort_fractions(self._effort)  # only on a change: it is not free
         world.set_actuator_targets(setpoint, ramp_s=dt)  # a NaN dt is refused: nothing kept
         self._setpoint = setpoint
-        self._readings = self._read(dt)
+        self._readings = self._read(dt, position)
 
     def reading(self, index: int) -> ServoReading:
         """What actuator ``index``'s sensors measured at the last :meth:`advance`."""
         return self._readings[index]
 
-    def _read(self, dt: float) -> list[ServoReading]:
-        """All eight readings in wire units; a diverged world is an error, never a value."""
+    def _read(self, dt: float, position: FloatArray) -> list[ServoReading]:
+        """All eight readings in wire units; a diverged world is an error, never a value.
+
+        Servo by servo in floats: the same operations numpy did on the arrays, so the same
+        numbers, without a numpy call per step of the conversion.
+        """
         world = self.world
-        position = world.actuator_positions()
-        current = world.actuator_forces() / world.stall_torques() * STALL_CURRENT_MA
-        speed = world.actuator_velocities() / self._rad_per_tick / self._speed_unit_ticks_s
-        if not np.isfinite(position + current + speed).all():  # a NaN or inf in any of them
-            raise WorldError(f"the physics diverged: positions {position}, speeds {speed}, "
-                             f"currents {current} (mA)")
-        angle = np.minimum(np.maximum(position, self._lower_rad), self._upper_rad)
-        ticks = np.rint(self._tick_at_lower + (angle - self._lower_rad) / self._rad_per_tick)
-        ticks = np.minimum(np.maximum(ticks, 0), TICK_MAX)
-        temperature = [round(thermal.advance(i, dt))
-                       for thermal, i in zip(self._thermal, current.tolist(), strict=True)]
-        return [
-            ServoReading(*reading)
-            for reading in zip(ticks.astype(np.int64).tolist(),
-                               np.rint(speed).astype(np.int64).tolist(),
-                               np.rint(current).astype(np.int64).tolist(), temperature,
-                               strict=True)
-        ]
+        positions: list[float] = position.tolist()
+        currents = [f / stall * STALL_CURRENT_MA for f, stall
+                    in zip(world.actuator_forces().tolist(), self._stall_list, strict=True)]
+        unit = self._speed_unit_ticks_s
+        speeds = [v / k[3] / unit for v, k
+                  in zip(world.actuator_velocities().tolist(), self._servo_constants, strict=True)]
+        if not all(math.isfinite(p + c + v) for p, c, v  # a NaN or inf in any of them
+                   in zip(positions, currents, speeds, strict=True)):
+            raise WorldError(f"the physics diverged: positions {position}, speeds "
+                             f"{np.array(speeds)}, currents {np.array(currents)} (mA)")
+        readings = []
+        for p, c, v, (lower, upper, at_lower, per_tick), thermal in zip(
+                positions, currents, speeds, self._servo_constants, self._thermal, strict=True):
+            angle = min(max(p, lower), upper)
+            ticks = min(max(round(at_lower + (angle - lower) / per_tick), 0), TICK_MAX)
+            readings.append(ServoReading(ticks, _to_int(v), _to_int(c),
+                                         round(thermal.advance(c, dt))))
+        return readings
+
+
+def _to_int(value: float) -> int:
+    """``value`` rounded half to even, as numpy's ``rint(...).astype(int64)`` gives it (which
+    wraps a value beyond int64 where Python's ``round`` would not)."""
+    if abs(value) < 2.0 ** 62:
+        return round(value)
+    return int(np.rint(np.array([value])).astype(np.int64)[0])
 
 
 class PadForceSource:

@@ -9,6 +9,8 @@ experiments' outcomes are pinned to the last digit.
 from __future__ import annotations
 
 import functools
+import math
+import warnings
 from typing import Any
 
 import mujoco
@@ -17,9 +19,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from experiments.scripted import TRIPOD_FIRM, TRIPOD_OPEN, place_open_hand, scripted_grasp
+from handsim.model import STALL_CURRENT_MA
+from handsim.physics_plant import PhysicsPlant, _to_int
 from handsim.rotations import quat_from_rpy, slerp
 from handsim.world import TIMESTEP_S, World
 from rh8d import description as desc
+from rh8d.calibration import Calibration
+from rh8d.emulator.plant import TICK_MAX, ServoCommand, ServoReading, ThermalModel
 
 unit = st.floats(-1.0, 1.0, allow_nan=False)
 quats = st.lists(unit, min_size=4, max_size=4).filter(lambda q: np.linalg.norm(q) > 1e-3)
@@ -278,3 +284,72 @@ def test_the_pad_forces_are_read_once_per_state() -> None:
     finally:
         del world._sum_pad_forces
     assert np.any(world.pad_forces() != 0.0)
+
+
+# -- the servo plant: the readings ---------------------------------------------------------
+
+def _readings_reference(world: World, thermals: list[ThermalModel],
+                        dt: float) -> list[ServoReading]:
+    """The eight readings as first written: numpy on the arrays of all eight."""
+    cal = Calibration.model_validate({})
+    joints = [cal.joints[name] for name in desc.ACTUATORS]
+    lower = np.array([j.lower_rad for j in joints])
+    upper = np.array([j.upper_rad for j in joints])
+    at_lower = np.array([j.tick_at_lower for j in joints], dtype=np.float64)
+    per_tick = np.array([j.rad_per_tick for j in joints])
+    position = world.actuator_positions()
+    current = world.actuator_forces() / world.stall_torques() * STALL_CURRENT_MA
+    speed = world.actuator_velocities() / per_tick / cal.speed_unit_ticks_s
+    angle = np.minimum(np.maximum(position, lower), upper)
+    ticks = np.rint(at_lower + (angle - lower) / per_tick)
+    ticks = np.minimum(np.maximum(ticks, 0), TICK_MAX)
+    temperature = [round(t.advance(i, dt)) for t, i in zip(thermals, current.tolist(),
+                                                           strict=True)]
+    return [ServoReading(*r) for r in zip(
+        ticks.astype(np.int64).tolist(), np.rint(speed).astype(np.int64).tolist(),
+        np.rint(current).astype(np.int64).tolist(), temperature, strict=True)]
+
+
+servo_commands = st.builds(
+    ServoCommand, st.integers(0, 4095), st.integers(0, 1023), st.booleans(),
+    st.integers(0, 1023), st.integers(0, 2000))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.lists(servo_commands, min_size=8, max_size=8), min_size=1, max_size=4),
+       st.integers(1, 12))
+def test_the_plants_readings_are_the_numpy_conversion(
+        programs: list[list[ServoCommand]], frames: int) -> None:
+    """Any goals, speeds, torque on or off and current caps, then frames of stepping: every
+    reading (ticks, speed, current, temperature) is the numpy conversion's, and the
+    targets and torque limits the plant sets are those of the first formula."""
+    world, _ = _worlds()
+    scripted_grasp(world)
+    plant = PhysicsPlant(world)
+    thermals = [ThermalModel() for _ in range(8)]
+    assert [plant.reading(i) for i in range(8)] == _readings_reference(world, thermals, 0.0)
+    for commands in programs:
+        for i, command in enumerate(commands):
+            plant.command(i, command)
+        for _ in range(frames):
+            world.step(10)
+            before = world.actuator_targets()
+            plant.advance(0.02)
+            assert [plant.reading(i) for i in range(8)] == _readings_reference(
+                world, thermals, 0.02)
+            effort = np.array([min(c.effort_cap_ma / STALL_CURRENT_MA, 1.0)
+                               if c.torque_enabled else 0.0 for c in commands])
+            assert world.actuator_force_limits().tobytes() == (
+                world.stall_torques() * effort).tobytes()
+            assert world.actuator_targets().tobytes() == before.tobytes()  # a ramp, not a jump
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False) | st.floats(-1e4, 1e4)
+       | st.integers(-2**70, 2**70).map(float) | st.sampled_from([0.5, 1.5, 2.5, -0.5, -2.5]))
+def test_a_reading_rounds_as_numpy_does(value: float) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # numpy's cast beyond int64
+        want = int(np.rint(np.array([value])).astype(np.int64)[0])
+        got = _to_int(value)
+    assert got == want
+    assert math.isfinite(value)
