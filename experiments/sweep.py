@@ -8,15 +8,22 @@ per-finger force control). A case is *held* when the object is lifted, carried w
 dropping it, not crushed, and let go only at the support; it *succeeds* when, on top of
 that, it slipped less than 5 mm in the hand during transport. The chart shows, per
 controller, both rates, the median slip and the median peak fingertip force.
+
+A runner runs the cases: :func:`in_process` one after another in this process,
+:func:`experiments.sweep_pool.run_pool` in worker processes, and
+:func:`experiments.sweep_ray.run_ray` as Ray tasks. Each run is deterministic, so the table
+is the same whichever runs it, but for the wall times.
 """
 
 from __future__ import annotations
 
-import csv
 import math
+import os
+import resource
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Generator, Iterable, Sequence
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -30,8 +37,13 @@ from experiments.pick_and_place import EXPERIMENT as PICK_AND_PLACE
 from experiments.placement import half_extents
 from experiments.rig import ControllerFactory, synergy_factory
 from experiments.runner import RunConfig, run_experiment
+from experiments.sweep_table import COLUMNS as COLUMNS
+from experiments.sweep_table import Journal, Key, Row, in_case_order, read_csv
+from experiments.sweep_table import key as row_key
+from experiments.sweep_table import write_csv as write_csv
 from handsim import objects
 from handsim.world import World
+from rh8d.cli_args import one_line
 
 #: Friction coefficients of the sweep (the catalog's own value is added per object).
 FRICTIONS = (0.4, 0.8)
@@ -39,9 +51,6 @@ FRICTIONS = (0.4, 0.8)
 TIGHT_M = -0.015
 LOOSE_M = 0.002
 CONTROLLERS = ("synergy", "open_loop_tight", "open_loop_loose", "per_finger")
-COLUMNS = ("object", "grasp_type", "friction", "mass_kg", "controller", "success", "held",
-           "lifted", "lift_mm", "slip_mm", "dropped", "peak_normal_n", "mean_normal_n", "released",
-           "release_delay_s", "early_release", "crushed", "wall_s", "error")
 
 
 @dataclass(frozen=True)
@@ -50,6 +59,11 @@ class Case:
     grasp_type: str
     friction: float
     controller: str
+
+    @property
+    def key(self) -> Key:
+        """The case's key in the table (:func:`experiments.sweep_table.key` of its row)."""
+        return self.object, self.grasp_type, float(self.friction), self.controller
 
 
 def cases(names: Iterable[str] | None = None, frictions: Sequence[float] = FRICTIONS,
@@ -74,6 +88,14 @@ def _factory(case: Case) -> ControllerFactory:
     return open_loop_factory(width + offset, case.controller)
 
 
+def failed(case: Case, error: str, wall_s: float = math.nan) -> Outcome:
+    """The outcome of a run that ended without one: nothing lifted, the error said."""
+    nan = math.nan
+    return Outcome("pick_and_place", case.object, case.grasp_type, case.controller,
+                   False, nan, nan, True, nan, nan, False, nan, False, False, wall_s, nan,
+                   case.friction, objects.get(case.object).mass_kg, error=error)
+
+
 def run_case(case: Case, out_dir: Path) -> Outcome:
     """One pick and place; a run that raises (e.g. a servo's overload cut-off) is a failure."""
     config = RunConfig(object=case.object, grasp_type=case.grasp_type, friction=case.friction,
@@ -81,49 +103,123 @@ def run_case(case: Case, out_dir: Path) -> Outcome:
     try:
         return run_experiment(PICK_AND_PLACE, config)
     except Exception as err:  # the table records it instead of stopping the sweep
-        spec = objects.get(case.object)
-        nan = math.nan
-        return Outcome("pick_and_place", case.object, case.grasp_type, case.controller,
-                       False, nan, nan, True, nan, nan, False, nan, False, False, nan, nan,
-                       case.friction, spec.mass_kg, error=f"{type(err).__name__}: {err}")
+        return failed(case, f"{type(err).__name__}: {err}")
 
 
-def _progress(done: int, total: int, started: float, stream: TextIO) -> None:
-    """A one-line progress bar: [#####.....] 12/40, elapsed and estimated time left."""
-    width = 30
-    filled = round(width * done / total) if total else width
-    elapsed = time.perf_counter() - started
-    left = elapsed / done * (total - done) if done else math.nan
-    stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} "
-                 f"{elapsed:5.0f} s, ~{left:4.0f} s left")
-    stream.flush()
+def row(case: Case, outcome: Outcome) -> Row:
+    """The table's row of one run."""
+    data = outcome.to_dict()
+    data["friction"] = case.friction
+    data["error"] = one_line(outcome.error) if outcome.error else ""
+    return {name: data[name] for name in COLUMNS}
+
+
+#: How one case is run: the case and the folder for its files; its outcome.
+RunCase = Callable[[Case, Path], Outcome]
+
+
+@dataclass(frozen=True)
+class Finished:
+    """One run as a runner hands it back: its row, and the process that ran it (0 if none
+    answered) with that process's peak resident memory, MB, after the run."""
+
+    case: Case
+    row: Row
+    worker: int = 0
+    peak_rss_mb: float = math.nan
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory so far, MB (Linux reports it in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def run_measured(run: RunCase, case: Case, runs_dir: Path) -> Finished:
+    """Run one case where this is called (a worker's entry point): its row and memory."""
+    return Finished(case, row(case, run(case, runs_dir)), os.getpid(), peak_rss_mb())
+
+
+def lost(case: Case, error: str, wall_s: float) -> Finished:
+    """A run whose worker gave no outcome (it died, hung or could not be reached)."""
+    return Finished(case, row(case, failed(case, error, wall_s)))
+
+
+#: How a sweep's cases are run: the cases and the folder for their files; each run as it
+#: finishes, in any order.
+Runner = Callable[[Sequence[Case], Path], Generator[Finished, None, None]]
+
+
+def in_process(selected: Sequence[Case], runs_dir: Path,
+               run: RunCase = run_case) -> Generator[Finished, None, None]:
+    """Run the cases one after another in this process."""
+    for case in selected:
+        yield run_measured(run, case, runs_dir)
+
+
+def _finite_or_zero(value: float) -> float:
+    return value if math.isfinite(value) else 0.0
+
+
+class _Progress:
+    """A one-line progress bar on ``stream``: [#####.....] 12/40, elapsed and estimated
+    time left, failures, the largest peak memory of a worker so far."""
+
+    WIDTH = 30
+
+    def __init__(self, total: int, done: int, stream: TextIO) -> None:
+        self.total, self.done, self.stream = total, done, stream
+        self.started, self.ran, self.failed = time.perf_counter(), 0, 0
+        self.peak_mb = math.nan
+        self.show()
+
+    def add(self, finished: Finished) -> None:
+        self.done += 1
+        self.ran += 1
+        self.failed += bool(finished.row.get("error"))
+        self.peak_mb = max(self.peak_mb, finished.peak_rss_mb, key=_finite_or_zero)
+        self.show()
+
+    def show(self) -> None:
+        total, done = self.total, self.done
+        filled = round(self.WIDTH * done / total) if total else self.WIDTH
+        elapsed = time.perf_counter() - self.started
+        left = elapsed / self.ran * (total - done) if self.ran else math.nan
+        line = (f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total} "
+                f"{elapsed:5.0f} s, ~{left:4.0f} s left")
+        if self.failed:
+            line += f", {self.failed} failed"
+        if math.isfinite(self.peak_mb):
+            line += f", worker peak {self.peak_mb:.0f} MB"
+        self.stream.write(line)
+        self.stream.flush()
 
 
 def run_sweep(selected: Sequence[Case], out_dir: Path, stream: TextIO = sys.stderr,
-              run: Callable[[Case, Path], Outcome] = run_case) -> list[dict[str, object]]:
-    """Run the cases, write ``sweep.csv`` and ``sweep.png`` in ``out_dir``; the rows."""
+              runner: Runner = in_process, resume: bool = False) -> list[Row]:
+    """Run the cases, write ``sweep.csv`` and ``sweep.png`` in ``out_dir``; the table's rows.
+
+    Each row is appended to ``sweep.csv`` as its run ends; at the end the table is
+    rewritten in case order and charted. With ``resume``, the cases already in an existing
+    ``sweep.csv`` are kept and not run again (rows of other cases in it are kept too).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
-    rows: list[dict[str, object]] = []
-    started = time.perf_counter()
-    _progress(0, len(selected), started, stream)
-    for i, case in enumerate(selected, 1):
-        outcome = run(case, out_dir / "runs")
-        row = {k: v for k, v in outcome.to_dict().items() if k in COLUMNS}
-        row["friction"] = case.friction
-        rows.append(row)
-        _progress(i, len(selected), started, stream)
+    path = out_dir / "sweep.csv"
+    kept = read_csv(path) if resume and path.exists() else []
+    have = {row_key(r) for r in kept}
+    todo = [case for case in selected if case.key not in have]
+    rows = list(kept)
+    # The runner first: one that cannot start (no cluster) leaves the table as it was.
+    with closing(runner(todo, out_dir / "runs")) as results, Journal(path, kept) as journal:
+        progress = _Progress(len(selected), len(selected) - len(todo), stream)
+        for finished in results:
+            journal.add(finished.row)
+            rows.append(finished.row)
+            progress.add(finished)
     stream.write("\n")
-    write_csv(rows, out_dir / "sweep.csv")
+    rows = in_case_order(rows, [case.key for case in selected])
+    write_csv(rows, path)
     chart(rows, out_dir / "sweep.png")
     return rows
-
-
-def write_csv(rows: Sequence[dict[str, object]], path: Path) -> None:
-    with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: row.get(k) for k in COLUMNS})
 
 
 def summarize(rows: Sequence[dict[str, object]]) -> dict[str, dict[str, float]]:
