@@ -23,7 +23,14 @@ from controller.params import ParamsError
 from controller.runlog import RunLogError
 from fts3.errors import FTS3Error
 from handsim import objects
-from rh8d.cli_args import CommandParser, UsageError, one_line, real
+from rh8d.cli_args import (
+    CommandParser,
+    UsageError,
+    one_line,
+    positive_int,
+    positive_seconds,
+    real,
+)
 from rh8d.errors import RH8DError
 from seriallink.errors import LinkError
 
@@ -60,6 +67,14 @@ def build_parser() -> argparse.ArgumentParser:
                        help="synergy, open_loop_tight, open_loop_loose, per_finger (default: all)")
     sweep.add_argument("--out", default="runs/sweep", metavar="DIR",
                        help="where sweep.csv and sweep.png go (default: runs/sweep)")
+    sweep.add_argument("--workers", type=positive_int, metavar="N",
+                       help="runs at a time, each in its own process (default: the usable "
+                       "cores)")
+    sweep.add_argument("--run-timeout", type=positive_seconds, default=300.0, metavar="S",
+                       help="wall time after which a run is stopped and recorded as failed "
+                       "(default: 300)")
+    sweep.add_argument("--resume", action="store_true",
+                       help="keep the runs already in DIR/sweep.csv and run only the others")
     sweep.set_defaults(handler=_sweep)
     return parser
 
@@ -73,20 +88,27 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    """``rh8d sweep``: run the selected cases; prints each controller's figures and the
-    paths of the CSV and the chart."""
+    """``rh8d sweep``: run the selected cases in worker processes; prints
+    each controller's figures and the paths of the CSV and the chart."""
+    from functools import partial
     from pathlib import Path
 
-    from experiments import sweep  # physics and plotting load only for this command
+    # Physics and plotting load only for this command.
+    from experiments import sweep, sweep_pool, sweep_table
 
     bad = sorted(set(args.controllers or ()) - set(sweep.CONTROLLERS))
     if bad:
         raise UsageError(f"argument --controllers: unknown {', '.join(bad)} "
                          f"(choose from {', '.join(sweep.CONTROLLERS)})")
+    runner: sweep.Runner = partial(sweep_pool.run_pool, workers=args.workers,
+                                   run_timeout_s=args.run_timeout)
     selected = sweep.cases(args.objects, args.frictions or sweep.FRICTIONS,
                            args.controllers or sweep.CONTROLLERS)
     out = Path(args.out)
-    rows = sweep.run_sweep(selected, out)
+    try:
+        rows = sweep.run_sweep(selected, out, runner=runner, resume=args.resume)
+    except sweep_table.TableError as err:
+        raise UsageError(f"argument --resume: {err}") from None
     for name, figures in sweep.summarize(rows).items():
         print(f"{name:16s} held {figures['held_rate']:.0%}, success "
               f"{figures['success_rate']:.0%} of {figures['cases']:.0f}, "

@@ -123,3 +123,12 @@ def test_rows_are_appended_one_by_one_and_put_in_case_order_at_the_end(tmp_path:
     assert [sweep_table.key(r) for r in rows] == [c.key for c in selected]
     assert same_rows(sweep_table.read_csv(path), rows)
 
+
+def test_a_file_that_is_not_a_sweep_table_is_refused_for_resume(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "sweep.csv").write_text("name,score\nbob,3\n")
+    assert rh8d_main(["sweep", "--objects", "foam_brick", "--resume", "--out",
+                      str(tmp_path)]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("rh8d sweep: error: argument --resume: ") and "sweep.csv" in line
+    assert (tmp_path / "sweep.csv").read_text() == "name,score\nbob,3\n"  # left alone
