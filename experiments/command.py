@@ -69,12 +69,15 @@ def build_parser() -> argparse.ArgumentParser:
                        help="where sweep.csv and sweep.png go (default: runs/sweep)")
     sweep.add_argument("--workers", type=positive_int, metavar="N",
                        help="runs at a time, each in its own process (default: the usable "
-                       "cores)")
+                       "cores; with --ray ADDRESS: the cluster's CPUs)")
     sweep.add_argument("--run-timeout", type=positive_seconds, default=300.0, metavar="S",
                        help="wall time after which a run is stopped and recorded as failed "
                        "(default: 300)")
     sweep.add_argument("--resume", action="store_true",
                        help="keep the runs already in DIR/sweep.csv and run only the others")
+    sweep.add_argument("--ray", metavar="ADDRESS",
+                       help="run each run as a task on the Ray cluster at ADDRESS, or on a Ray "
+                       "started here on 127.0.0.1 with 'local' (needs rh8d-sdk[cluster])")
     sweep.set_defaults(handler=_sweep)
     return parser
 
@@ -88,12 +91,12 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    """``rh8d sweep``: run the selected cases in worker processes; prints
+    """``rh8d sweep``: run the selected cases (in worker processes, or as Ray tasks); prints
     each controller's figures and the paths of the CSV and the chart."""
     from functools import partial
     from pathlib import Path
 
-    # Physics and plotting load only for this command.
+    # Physics and plotting load only for this command, Ray only for --ray.
     from experiments import sweep, sweep_pool, sweep_table
 
     bad = sorted(set(args.controllers or ()) - set(sweep.CONTROLLERS))
@@ -102,6 +105,17 @@ def _sweep(args: argparse.Namespace) -> int:
                          f"(choose from {', '.join(sweep.CONTROLLERS)})")
     runner: sweep.Runner = partial(sweep_pool.run_pool, workers=args.workers,
                                    run_timeout_s=args.run_timeout)
+    ray_failures: tuple[type[Exception], ...] = ()  # Ray could not start or reach its cluster
+    if args.ray is not None:
+        from experiments import sweep_ray
+
+        try:
+            sweep_ray.import_ray(args.ray)
+        except sweep_ray.RayUnavailable as err:
+            raise UsageError(f"argument --ray: {err}") from None
+        runner = partial(sweep_ray.run_ray, address=args.ray, workers=args.workers,
+                         run_timeout_s=args.run_timeout)
+        ray_failures = (sweep_ray.RayUnavailable,)
     selected = sweep.cases(args.objects, args.frictions or sweep.FRICTIONS,
                            args.controllers or sweep.CONTROLLERS)
     out = Path(args.out)
@@ -109,6 +123,9 @@ def _sweep(args: argparse.Namespace) -> int:
         rows = sweep.run_sweep(selected, out, runner=runner, resume=args.resume)
     except sweep_table.TableError as err:
         raise UsageError(f"argument --resume: {err}") from None
+    except ray_failures as err:
+        print(f"rh8d sweep: {one_line(err)}", file=sys.stderr)
+        return 1
     for name, figures in sweep.summarize(rows).items():
         print(f"{name:16s} held {figures['held_rate']:.0%}, success "
               f"{figures['success_rate']:.0%} of {figures['cases']:.0f}, "
