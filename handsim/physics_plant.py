@@ -58,6 +58,7 @@ class PhysicsPlant:
         self._upper_rad = np.array([j.upper_rad for j in joints])
         self._tick_at_lower = np.array([j.tick_at_lower for j in joints], dtype=np.float64)
         self._rad_per_tick = np.array([j.rad_per_tick for j in joints])
+        self._abs_rad_per_tick = np.abs(self._rad_per_tick)
         self._speed_unit_ticks_s = cal.speed_unit_ticks_s
         # The same numbers as floats, for the readings' per-servo arithmetic.
         self._servo_constants = list(zip(
@@ -84,20 +85,21 @@ class PhysicsPlant:
     def _plan_commands(self) -> None:
         """The commands as arrays: torque on, goal (rad), top setpoint speed (rad/s), effort."""
         n = len(ACTUATORS)
-        enabled, ticks, top, effort = np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n), np.zeros(n)
+        enabled, ticks, top, effort = [False] * n, [0.0] * n, [0.0] * n, [0.0] * n
         for i, cmd in enumerate(self._commands):
             if cmd is not None and cmd.torque_enabled:
                 enabled[i] = True
-                ticks[i] = cmd.goal_ticks
+                ticks[i] = float(cmd.goal_ticks)
                 top[i] = min(cmd.speed_raw * self._speed_unit_ticks_s or math.inf,
                              NO_LOAD_SPEED_TICKS_S)
                 effort[i] = min(cmd.effort_cap_ma / STALL_CURRENT_MA, 1.0)
-        self._enabled = enabled
-        self._all_enabled = bool(enabled.all())
-        self._goal_rad = self._lower_rad + (ticks - self._tick_at_lower) * self._rad_per_tick
-        self._reach_rad_s = top * np.abs(self._rad_per_tick)
-        self._effort = effort
-        self._effort_torque = effort * self._stall  # the torque limits the efforts ask for
+        self._enabled = np.array(enabled)
+        self._all_enabled = all(enabled)
+        self._goal_rad = (self._lower_rad + (np.array(ticks) - self._tick_at_lower)
+                          * self._rad_per_tick)
+        self._reach_rad_s = np.array(top) * self._abs_rad_per_tick
+        self._effort = np.array(effort)
+        self._effort_torque = self._effort * self._stall  # the torque limits the efforts ask for
         self._planned = True
 
     def advance(self, dt: float) -> None:

@@ -74,23 +74,45 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     return out
 
 
+#: Slerp's work kept for inputs seen before (a held or translating arm slerps between the
+#: same two quaternions every frame): the relative rotation per pair, the result per pair
+#: and half-angles. Slerp is a pure function, so a kept result is the computed one.
+_RELATIVE: dict[bytes, tuple[FloatArray, float]] = {}
+_RESULTS: dict[bytes, FloatArray] = {}
+_KEEP = 64
+
+
 def slerp(q0: FloatArray, q1: FloatArray, s: float | FloatArray) -> FloatArray:
     """Spherical interpolation between unit quaternions (w, x, y, z), the short way round:
     (4,) for one fraction ``s``, (n, 4) for an array of them (one relative rotation, then
     numpy: a flange ramp takes ten per frame)."""
-    q1 = q1 if float(np.dot(q0, q1)) >= 0.0 else -q1
-    dq = np.empty(4)
-    mujoco.mju_negQuat(dq, q0)
-    rel = np.empty(4)
-    mujoco.mju_mulQuat(rel, dq, q1)
-    axis_angle = np.empty(3)
-    mujoco.mju_quat2Vel(axis_angle, rel, 1.0)
-    angle = math.sqrt(axis_angle.dot(axis_angle))  # np.linalg.norm's own sum and root
-    axis = axis_angle / (angle or 1.0)
+    q0, q1 = np.asarray(q0, dtype=np.float64), np.asarray(q1, dtype=np.float64)
+    pair = q0.tobytes() + q1.tobytes()
+    relative = _RELATIVE.get(pair)
+    if relative is None:
+        q1 = q1 if float(np.dot(q0, q1)) >= 0.0 else -q1
+        dq = np.empty(4)
+        mujoco.mju_negQuat(dq, q0)
+        rel = np.empty(4)
+        mujoco.mju_mulQuat(rel, dq, q1)
+        axis_angle = np.empty(3)
+        mujoco.mju_quat2Vel(axis_angle, rel, 1.0)
+        angle = math.sqrt(axis_angle.dot(axis_angle))  # np.linalg.norm's own sum and root
+        relative = (axis_angle / (angle or 1.0), angle)
+        if len(_RELATIVE) >= _KEEP:
+            _RELATIVE.clear()
+        _RELATIVE[pair] = relative
+    axis, angle = relative
     half = 0.5 * angle * np.asarray(s, dtype=np.float64)[..., None]
-    w1, v1 = np.cos(half), np.sin(half) * axis  # q0^-1 q(s)
-    w0, v0 = q0[0], q0[1:]
-    out = np.empty((*w1.shape[:-1], 4))
-    out[..., :1] = w0 * w1 - (v1 @ v0)[..., None]
-    out[..., 1:] = w0 * v1 + w1 * v0 + _cross(v0, v1)
-    return out
+    key = pair + half.tobytes() + bytes(half.ndim)  # the shape: (1,) for a scalar, (n, 1)
+    out = _RESULTS.get(key)
+    if out is None:
+        w1, v1 = np.cos(half), np.sin(half) * axis  # q0^-1 q(s)
+        w0, v0 = q0[0], q0[1:]
+        out = np.empty((*w1.shape[:-1], 4))
+        out[..., :1] = w0 * w1 - (v1 @ v0)[..., None]
+        out[..., 1:] = w0 * v1 + w1 * v0 + _cross(v0, v1)
+        if len(_RESULTS) >= _KEEP:
+            _RESULTS.clear()
+        _RESULTS[key] = out
+    return out.copy()

@@ -171,8 +171,12 @@ class World:
         self._hold: tuple[FloatArray, float] | None = None
         self._ramp: _Ramp | None = None  # the actuator targets per step
         self._flange_ramp: _Ramp | None = None  # the flange's position and quaternion per step
+        self._flange_rows_of = b""  # the last flange ramp's inputs and rows
+        self._flange_rows: tuple[FloatArray, FloatArray] = (np.zeros((0, 3)), np.zeros((0, 4)))
         self._mass_added = False  # add_mass changed the model: a reset rebuilds it
         self._support_geoms = frozenset(m.geom(name).id for name in SUPPORTS)
+        self._own_geoms = [int(g) for g in np.flatnonzero(m.geom_bodyid == self._object_body)]
+        self._own_geom_set = frozenset(self._own_geoms)
         # Views into the engine's arrays that the stepping writes or reads every step.
         d = self.data
         self._ctrl = d.ctrl
@@ -380,12 +384,18 @@ class World:
             self._mocap_pos[:] = target
             self._mocap_quat[:] = turn
             return
-        start_pos = np.array(self._mocap_pos)
-        fractions = _ramp_fractions(steps)
-        self._flange_ramp = _Ramp([
-            (self._mocap_pos, start_pos + (target - start_pos) * fractions),
-            (self._mocap_quat, slerp(np.array(self._mocap_quat), turn, fractions[:, 0])),
-        ])
+        key = (self._mocap_pos.tobytes() + self._mocap_quat.tobytes() + target.tobytes()
+               + turn.tobytes() + steps.to_bytes(8, "little"))
+        if key != self._flange_rows_of:  # a held arm asks for the same ramp every frame
+            start_pos = np.array(self._mocap_pos)
+            fractions = _ramp_fractions(steps)
+            rows = (start_pos + (target - start_pos) * fractions,
+                    slerp(np.array(self._mocap_quat), turn, fractions[:, 0]))
+            for r in rows:
+                r.flags.writeable = False  # shared by the ramps made from them
+            self._flange_rows, self._flange_rows_of = rows, key
+        pos_rows, quat_rows = self._flange_rows
+        self._flange_ramp = _Ramp([(self._mocap_pos, pos_rows), (self._mocap_quat, quat_rows)])
 
     def flange_target(self) -> Pose:
         """The commanded flange pose."""
@@ -466,12 +476,11 @@ class World:
 
     def object_touches_support(self) -> bool:
         """The object is in contact with the table or the box now."""
-        data, own = self.data, set(self._object_geoms())
-        for i in range(data.ncon):
-            pair = {int(data.contact[i].geom1), int(data.contact[i].geom2)}
-            if pair & own and pair & self._support_geoms:
-                return True
-        return False
+        if not self.data.ncon:
+            return False
+        own, supports = self._own_geom_set, self._support_geoms
+        return any((g1 in own or g2 in own) and (g1 in supports or g2 in supports)
+                   for g1, g2 in self.data.contact.geom.tolist())
 
     def support_top(self, name: str) -> FloatArray:
         """The centre of a support's top face (``"table"`` or ``"box"``), world, m."""
@@ -481,7 +490,7 @@ class World:
         return np.array([centre[0], centre[1], centre[2] + half[2]])
 
     def _object_geoms(self) -> list[int]:
-        return [int(g) for g in np.flatnonzero(self.model.geom_bodyid == self._object_body)]
+        return list(self._own_geoms)
 
     def flange_position_for(self, q8: Vec,
                             target: Vec,

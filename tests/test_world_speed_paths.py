@@ -65,10 +65,14 @@ def test_slerp_gives_the_bits_of_the_np_cross_formula(
     # Also quaternions a hair apart (near 1e-14 .. 1): the small-angle end of the formula.
     q1 = _unit(b) if near == 0 else _unit(list(q0 + 10.0 ** near * _unit(b)))
     fractions = np.arange(1, n + 1) / n if n else np.array(s)
-    for f in (s, fractions):
+    for f in (s, fractions, s, 1.0 - s, fractions):  # also a second time: as kept
         got, want = slerp(q0, q1, f), _slerp_reference(q0, q1, f)
         assert got.shape == want.shape
         assert got.tobytes() == want.tobytes()
+        got[:] = np.nan  # the caller's own array: what slerp keeps is untouched
+    for f in (0.0, 0.5, 1.0):  # the same half-angle for another shape is another result
+        assert slerp(q0, q1, np.array([f])).shape == (1, 4)
+        assert slerp(q0, q1, f).shape == (4,)
 
 
 # -- the world: stepping, ramps, the person, the pad forces ---------------------------------
@@ -110,6 +114,16 @@ def _pad_forces_reference(world: World) -> np.ndarray:
     rot = d.site_xmat[sites].reshape(5, 3, 3)
     result: np.ndarray = np.einsum("fji,fj->fi", rot, out)
     return result
+
+
+def _touches_support_reference(world: World) -> bool:
+    """Contact of the object with the table or the box, contact by contact."""
+    m, d = world.model, world.data
+    own = {g for g in range(m.ngeom) if m.geom_bodyid[g] == m.body("object").id}
+    supports = {m.geom("table").id, m.geom("box").id}
+    return any({int(d.contact[i].geom1), int(d.contact[i].geom2)} & own
+               and {int(d.contact[i].geom1), int(d.contact[i].geom2)} & supports
+               for i in range(d.ncon))
 
 
 def _person_force_reference(world: World, target: np.ndarray, cap: float) -> np.ndarray:
@@ -217,6 +231,33 @@ def test_a_ramp_writes_its_rows_one_per_step(
         assert world.flange_target().quat.tobytes() == quats[min(k, flange_steps - 1)].tobytes()
 
 
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.floats(-0.01, 0.01), min_size=3, max_size=3), st.floats(-0.5, 0.5),
+       st.integers(1, 6))
+def test_a_held_flange_ramps_from_where_it_is_each_frame(
+        offset: list[float], yaw: float, moves: int) -> None:
+    """An arm script commands the same pose frame after frame (a hold, a pure translation):
+    each frame's ramp starts where the last one ended, its rows the formula's (slerp as
+    first written), however often the same ramp is asked for."""
+    world, _ = _worlds()
+    world.reset()
+    goal = world.flange_target().pos + np.array(offset)
+    turn = quat_from_rpy((0.0, 0.0, yaw))
+    turn = turn / np.linalg.norm(turn)
+    fractions = np.arange(1, 11) / 10
+    for frame in range(3 * moves):
+        start = world.flange_target()
+        if frame % 3 == 0:  # a new pose now and then, then held
+            goal = goal + 0.001
+        world.set_flange_pose(goal, turn, ramp_s=10 * TIMESTEP_S)
+        quats = _slerp_reference(start.quat, turn, fractions)
+        for k in range(10):
+            world.step(1)
+            here = world.flange_target()
+            assert here.pos.tobytes() == (start.pos + (goal - start.pos) * fractions[k]).tobytes()
+            assert here.quat.tobytes() == quats[k].tobytes()
+
+
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.floats(-0.02, 0.03), st.floats(0.3, 10.0), st.integers(1, 40))
 def test_the_persons_hold_is_the_np_cross_formula_each_step(
@@ -247,6 +288,7 @@ def test_the_pad_forces_are_the_numpy_sums_and_each_state_is_computed_once(
     world.step(steps)
     first = world.pad_forces()
     assert first.tobytes() == _pad_forces_reference(world).tobytes()
+    assert world.object_touches_support() == _touches_support_reference(world)
     first[:] = 99.0  # the caller's copy: the world's is untouched
     assert world.pad_forces().tobytes() == _pad_forces_reference(world).tobytes()
     mujoco.mj_step(world.model, world.data)  # behind the world's back
