@@ -112,7 +112,7 @@ class PhysicsPlant:
         moved = self._setpoint + np.minimum(np.maximum(self._goal_rad - self._setpoint, -reach),
                                             reach)
         setpoint = moved if self._all_enabled else np.where(self._enabled, moved, position)
-        if not (self._effort_torque == world.actuator_force_limits()).all():
+        if self._effort_torque.tolist() != world.actuator_force_limits().tolist():
             world.set_effort_fractions(self._effort)  # only on a change: it is not free
         world.set_actuator_targets(setpoint, ramp_s=dt)  # a NaN dt is refused: nothing kept
         self._setpoint = setpoint

@@ -100,7 +100,7 @@ def _as_array(values: Vec, shape: tuple[int, ...],
     arr = np.asarray(values, dtype=np.float64)
     if arr.shape != shape:
         raise WorldError(f"{what} must have shape {shape}, got {arr.shape}")
-    if not np.isfinite(arr).all():
+    if not all(map(math.isfinite, arr.ravel().tolist())):
         raise WorldError(f"{what} must be finite, got {arr}")
     return arr
 
@@ -180,6 +180,10 @@ class World:
         # Views into the engine's arrays that the stepping writes or reads every step.
         d = self.data
         self._ctrl = d.ctrl
+        self._qpos: FloatArray = d.qpos
+        self._qvel: FloatArray = d.qvel
+        self._actuator_force: FloatArray = d.actuator_force
+        self._force_limits: FloatArray = m.actuator_forcerange[:, 1]
         self._mocap_pos = d.mocap_pos[self._mocap]
         self._mocap_quat = d.mocap_quat[self._mocap]
         self._xfrc = d.xfrc_applied[self._object_body]
@@ -317,9 +321,9 @@ class World:
         stepping, the way a servo's profile moves its setpoint (at most the next
         ``ramp_s``; a new call starts a new ramp from wherever the targets are).
         """
-        q = np.clip(_as_array(q8, (8,), "q8"), self._ctrl_lo, self._ctrl_hi)
+        q = _as_array(q8, (8,), "q8").clip(self._ctrl_lo, self._ctrl_hi)
         steps = _ramp_steps(ramp_s)
-        if steps <= 1 or (q == self._ctrl).all():
+        if steps <= 1 or q.tolist() == self._ctrl.tolist():
             self._ramp = None
             self._ctrl[:] = q
         else:  # every step's targets at once: stepping then only copies a row
@@ -332,19 +336,19 @@ class World:
 
     def actuator_positions(self) -> FloatArray:
         """The eight actuator coordinates, radians."""
-        return np.array(self.data.qpos[self._qadr])
+        return self._qpos.take(self._qadr)
 
     def actuator_velocities(self) -> FloatArray:
         """Their speeds, rad/s."""
-        return np.array(self.data.qvel[self._vadr])
+        return self._qvel.take(self._vadr)
 
     def actuator_forces(self) -> FloatArray:
         """The torque each actuator applies now, N m (its current is proportional to it)."""
-        return np.array(self.data.actuator_force)
+        return self._actuator_force.copy()
 
     def actuator_force_limits(self) -> FloatArray:
         """Each actuator's present torque limit, N m (its stall torque times its effort)."""
-        return np.array(self.model.actuator_forcerange[:, 1])
+        return self._force_limits.copy()
 
     def stall_torques(self) -> FloatArray:
         """Each actuator's full stall torque, N m (at ``STALL_CURRENT_MA``)."""
