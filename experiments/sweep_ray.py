@@ -3,8 +3,8 @@ handed back as it finishes.
 
 Ray is the optional extra ``cluster`` (``pip install rh8d-sdk[cluster]``), imported only
 here. Each case is one task, never retried (a run is deterministic: what killed its worker
-would kill it again). At most as many tasks are in flight as the cluster has CPUs (or
-``workers``), so a task's time since it was submitted is its run's time, and a run that
+would kill it again). At most as many tasks are in flight as the cluster has CPUs (fewer
+with ``workers``), so a task's time since it was submitted is its run's time, and a run that
 outlasts the timeout is cancelled and its worker killed. A task whose worker dies, that is
 cancelled or that cannot run gets a failed row saying why, as in the process pool.
 
@@ -158,7 +158,9 @@ def _stream(ray: ModuleType, started_here: bool, selected: Sequence[Case], runs_
     running: dict[Any, _Task] = {}
     try:
         remote = ray.remote(max_retries=0, num_cpus=1)(run_measured)
-        capacity = max(1, workers or int(ray.cluster_resources().get("CPU", 1)))
+        # No more in flight than CPUs: a task queued behind others would seem to hang.
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        capacity = max(1, min(workers or cpus, cpus))
         todo = list(reversed(selected))
         while todo or running:
             while todo and len(running) < capacity:
