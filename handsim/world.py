@@ -177,20 +177,25 @@ class World:
         self._support_geoms = frozenset(m.geom(name).id for name in SUPPORTS)
         self._own_geoms = [int(g) for g in np.flatnonzero(m.geom_bodyid == self._object_body)]
         self._own_geom_set = frozenset(self._own_geoms)
-        # Views into the engine's arrays that the stepping writes or reads every step.
-        d = self.data
-        self._ctrl = d.ctrl
+        # Views into the engine's arrays that the stepping and the readings use every frame.
+        d, obj, base = self.data, self._object_body, self._base_body
+        self._ctrl: FloatArray = d.ctrl
         self._qpos: FloatArray = d.qpos
         self._qvel: FloatArray = d.qvel
         self._actuator_force: FloatArray = d.actuator_force
         self._force_limits: FloatArray = m.actuator_forcerange[:, 1]
-        self._mocap_pos = d.mocap_pos[self._mocap]
-        self._mocap_quat = d.mocap_quat[self._mocap]
-        self._xfrc = d.xfrc_applied[self._object_body]
-        self._obj_pos = d.qpos[self._obj_qadr:self._obj_qadr + 3]
-        self._obj_vel = d.qvel[self._obj_vadr:self._obj_vadr + 3]
-        self._obj_spin = d.qvel[self._obj_vadr + 3:self._obj_vadr + 6]
-        self._obj_rot = d.xmat[self._object_body].reshape(3, 3)
+        self._mocap_pos: FloatArray = d.mocap_pos[self._mocap]
+        self._mocap_quat: FloatArray = d.mocap_quat[self._mocap]
+        self._xfrc: FloatArray = d.xfrc_applied[obj]
+        self._obj_pos: FloatArray = d.qpos[self._obj_qadr:self._obj_qadr + 3]
+        self._obj_vel: FloatArray = d.qvel[self._obj_vadr:self._obj_vadr + 3]
+        self._obj_spin: FloatArray = d.qvel[self._obj_vadr + 3:self._obj_vadr + 6]
+        self._obj_rot: FloatArray = d.xmat[obj].reshape(3, 3)
+        self._obj_xpos: FloatArray = d.xpos[obj]
+        self._obj_xquat: FloatArray = d.xquat[obj]
+        self._base_xpos: FloatArray = d.xpos[base]
+        self._base_xquat: FloatArray = d.xquat[base]
+        self._base_rot: FloatArray = d.xmat[base].reshape(3, 3)
         self._wrench = np.zeros(6)
         # The pad forces of the state after the last step or reset, once computed: the
         # sensor board and the recorder both read them each frame.
@@ -332,7 +337,7 @@ class World:
 
     def actuator_targets(self) -> FloatArray:
         """The eight position targets the actuators track now, radians."""
-        return np.array(self.data.ctrl)
+        return self._ctrl.copy()
 
     def actuator_positions(self) -> FloatArray:
         """The eight actuator coordinates, radians."""
@@ -403,17 +408,15 @@ class World:
 
     def flange_target(self) -> Pose:
         """The commanded flange pose."""
-        return Pose(np.array(self.data.mocap_pos[self._mocap]),
-                    np.array(self.data.mocap_quat[self._mocap]))
+        return Pose(self._mocap_pos.copy(), self._mocap_quat.copy())
 
     def flange_pose(self) -> Pose:
         """Where the hand's base actually is."""
-        return Pose(np.array(self.data.xpos[self._base_body]),
-                    np.array(self.data.xquat[self._base_body]))
+        return Pose(self._base_xpos.copy(), self._base_xquat.copy())
 
     def hand_orientation(self) -> FloatArray:
         """World-from-hand-base rotation (3, 3): what the controller's ArmPose reads."""
-        return np.array(self.data.xmat[self._base_body]).reshape(3, 3)
+        return self._base_rot.copy()
 
     def pad_frames(self) -> tuple[FloatArray, FloatArray]:
         """Pad (sensor) frames in the world: positions (5, 3) m and rotations (5, 3, 3)."""
@@ -519,8 +522,7 @@ class World:
         """The object's world pose."""
         if name is not None:
             self._check_object(name)
-        return Pose(np.array(self.data.xpos[self._object_body]),
-                    np.array(self.data.xquat[self._object_body]))
+        return Pose(self._obj_xpos.copy(), self._obj_xquat.copy())
 
     def object_in_hand(self) -> FloatArray:
         """The object's position in the hand-base frame, m: it moves only when it slips."""
@@ -530,7 +532,7 @@ class World:
 
     def object_velocity(self) -> FloatArray:
         """The object's linear velocity in the world, m/s."""
-        return np.array(self.data.qvel[self._obj_vadr:self._obj_vadr + 3])
+        return self._obj_vel.copy()
 
     def object_mass(self) -> float:
         """The object's mass now, kg (its catalog mass plus any added)."""
@@ -573,7 +575,7 @@ class World:
 
     def person_force(self) -> FloatArray:
         """The force the person applies now, N (world)."""
-        return np.array(self.data.xfrc_applied[self._object_body, :3])
+        return self._xfrc[:3].copy()
 
     def _apply_person_hold(self, target: FloatArray, cap: float) -> None:
         """The held object's spring-damper force and upright torque for the coming step."""
