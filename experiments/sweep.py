@@ -91,9 +91,12 @@ def _factory(case: Case) -> ControllerFactory:
 def failed(case: Case, error: str, wall_s: float = math.nan) -> Outcome:
     """The outcome of a run that ended without one: nothing lifted, the error said."""
     nan = math.nan
-    return Outcome("pick_and_place", case.object, case.grasp_type, case.controller,
-                   False, nan, nan, True, nan, nan, False, nan, False, False, wall_s, nan,
-                   case.friction, objects.get(case.object).mass_kg, error=error)
+    return Outcome(experiment="pick_and_place", object=case.object, grasp_type=case.grasp_type,
+                   controller=case.controller, lifted=False, lift_mm=nan, slip_mm=nan,
+                   dropped=True, peak_normal_n=nan, mean_normal_n=nan, released=False,
+                   release_delay_s=nan, early_release=False, crushed=False, wall_s=wall_s,
+                   sim_s=nan, friction=case.friction,
+                   mass_kg=objects.get(case.object).mass_kg, error=error)
 
 
 def run_case(case: Case, out_dir: Path) -> Outcome:
