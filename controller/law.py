@@ -150,6 +150,10 @@ class ControllerState(NamedTuple):
     tangential_hat_n: float = 0.0
     support_count: int = 0
     carried_count: int = 0  # frames the load has pulled along gravity (arms support detection)
+    # The extensions' memory (controller.params; unused while they are off):
+    gain_boost: float = 1.0  # the margin now, over params.gain (slip raises it, never < 1)
+    slip_ref_n: float = 0.0  # the filtered normal force a fall is measured from
+    ready_count: int = 0  # frames every active finger has touched with the mean in the band
 
     @classmethod
     def initial(
@@ -212,7 +216,7 @@ def _after_request(state: ControllerState, obs: Observation, params: ControllerP
                        support_count=0, carried_count=0)
     if obs.request is Request.GRASP:
         return state._replace(mode=Mode.GRASP, support_count=0, carried_count=0,
-                       grasp_type=grasp_type)
+                       grasp_type=grasp_type, gain_boost=1.0, slip_ref_n=0.0, ready_count=0)
     if obs.request is Request.RELEASE and state.mode is Mode.GRASP:
         return state._replace(mode=Mode.RELEASE, support_count=0)
     return state
@@ -329,6 +333,10 @@ def step(state: ControllerState, obs: Observation,
         else:
             count = 0
 
+    if params.extended:
+        return _extended(state, obs, params, readings[:n], fn_hat, ft_hat, net, angle,
+                         mode, count, carried, armed)
+
     change = 0.0
     if mode is _GRASP:
         change = -params.k_grasp_m_per_n * band_error(fn_hat, f_min, f_max)
@@ -341,5 +349,81 @@ def step(state: ControllerState, obs: Observation,
         mode = _OPEN
 
     new = ControllerState(mode, state.grasp_type, size, fn_hat, ft_hat, count, carried)
+    return new, Command(size, state.grasp_type, mode, None, fn_hat, ft_hat, f_min, f_max,
+                        net, angle, count, armed and mode is _GRASP)
+
+
+def _extended(state: ControllerState, obs: Observation, params: ControllerParams,
+              normals: list[float], fn_hat: float, ft_hat: float, net: Vector, angle: float,
+              mode: Mode, count: int, carried: int,
+              armed: bool) -> tuple[ControllerState, Command]:
+    """The law with the extensions of :class:`ControllerParams` on (docs/CONTROL_LAW.md).
+
+    ``normals`` are the active fingers' raw normal forces; the rest is what :func:`step`
+    computed (mode, support and carry counts already updated for this frame).
+    """
+    lowest, highest = min(normals), max(normals)
+    touching_all = lowest >= params.contact_n
+    boost, ref, ready = state.gain_boost, state.slip_ref_n, state.ready_count
+    dt = obs.dt_s
+    if mode is _GRASP and params.slip_gain_max is not None:
+        carrying = (math.hypot(*net) >= params.carry_min_n
+                    and angle < params.support_angle_rad)
+        if carrying and touching_all and fn_hat < ref * (1.0 - params.slip_drop_ratio):
+            # Incipient slip: the squeeze fell while the grasp did not open. Raise the margin,
+            # and to at least slip_safety over the friction the pads showed as it began.
+            shown = ft_hat / fn_hat if fn_hat > 0.0 else math.inf
+            needed = params.slip_safety / shown / params.gain if shown > 0.0 else 1.0
+            boost = min(max(boost * (1.0 + params.slip_gain_step), needed),
+                        params.slip_gain_max / params.gain)
+            ref = fn_hat
+        else:
+            ref = max(ref, fn_hat)
+    floor_load = ft_hat
+    if params.load_rate_s > 0.0 and dt > 0.0 and ft_hat > state.tangential_hat_n:
+        floor_load += params.load_rate_s * (ft_hat - state.tangential_hat_n) / dt
+    f_min = params.gain * boost * floor_load + params.force_offset_n
+    f_max = f_min + params.band_n + params.band_ratio * f_min
+    cap = params.max_normal_n
+    if cap is not None:
+        f_max = min(f_max, cap)
+        f_min = min(f_min, f_max)
+
+    change = 0.0
+    closing_limit = params.max_step_m
+    if mode is _GRASP:
+        error = band_error(fn_hat, f_min, f_max)
+        if params.close_until_all_touch and not touching_all:
+            error = max(error, params.contact_n - lowest)
+        if cap is not None and highest >= cap:
+            error = min(error, cap - highest)  # no closing at the limit; open past it
+        if params.hold_on_outside_push and (count > 0 or lowest < -params.contact_n):
+            # A support pushing (counted towards a release), or a pad pushed from outside
+            # (the finger's back on the table): neither is the object's load to squeeze for.
+            error = min(error, 0.0)
+        rate = params.max_force_rate_n_per_s
+        if error > 0.0 and rate is not None and dt > 0.0 \
+                and (fn_hat - state.normal_hat_n) / dt > rate:
+            error = 0.0  # the force is rising fast already: let it settle first
+        if error > 0.0:
+            step_limit = params.approach_step_m if highest < params.contact_n \
+                else params.contact_step_m
+            closing_limit = params.max_step_m if step_limit is None else step_limit
+        change = -params.k_grasp_m_per_n * error
+        if change > 0.0:
+            ref = fn_hat  # the grasp opens: a fall of the squeeze is no slip
+        in_band = error == 0.0 and touching_all
+        ready = ready + 1 if in_band else 0
+    elif mode is _RELEASE:
+        change = params.k_release_m_per_n * max(fn_hat, 0.0)
+        ready = 0
+    size = state.grasp_size_m + min(max(change, -closing_limit), params.max_step_m)
+    low, high = params.size_range_m
+    size = min(max(size, low), high)
+    if mode is _RELEASE and size >= high:
+        mode = _OPEN
+
+    new = ControllerState(mode, state.grasp_type, size, fn_hat, ft_hat, count, carried,
+                          boost, ref, ready)
     return new, Command(size, state.grasp_type, mode, None, fn_hat, ft_hat, f_min, f_max,
                         net, angle, count, armed and mode is _GRASP)

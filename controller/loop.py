@@ -250,6 +250,15 @@ class GraspLoop:
         with self._lock:
             return self._last
 
+    @property
+    def ready_to_lift(self) -> bool:
+        """Whether the grasp holds steady: in GRASP, every active finger touching with the
+        mean normal force in the band for ``params.ready_frames`` frames (counted only with
+        an extension of :class:`ControllerParams` on)."""
+        with self._lock:
+            state = self._state
+        return state.mode is Mode.GRASP and state.ready_count >= self.params.ready_frames
+
     # -- running --------------------------------------------------------------------------
 
     def run(self, max_cycles: int | None = None,

@@ -91,6 +91,66 @@ class ControllerParams(BaseModel):
         description="a reading beyond this magnitude is corrupt and holds the grasp, N")
     gravity_world: tuple[float, float, float] = Field(
         default=(0.0, 0.0, -1.0), description="direction of gravity, world frame, any length")
+    # Extensions beyond the paper (docs/CONTROL_LAW.md): each is off at its default.
+    contact_n: float = Field(
+        default=0.05, gt=0.0,
+        description="normal force at which an active finger counts as touching, N")
+    close_until_all_touch: bool = Field(
+        default=False,
+        description="in GRASP, keep closing until every active finger touches (the mean "
+        "reaching the band is not enough: one finger pressing alone pushes the object away)")
+    approach_step_m: float | None = Field(
+        default=None, gt=0.0,
+        description="largest closing step while no active finger touches, m (None: "
+        "max_step_m)")
+    contact_step_m: float | None = Field(
+        default=None, gt=0.0,
+        description="largest closing step once a finger touches, m (None: max_step_m)")
+    max_force_rate_n_per_s: float | None = Field(
+        default=None, gt=0.0,
+        description="no closing step in a frame where the mean normal force rose faster "
+        "than this, N/s (None: no limit): the closing never overshoots at first contact")
+    hold_on_outside_push: bool = Field(
+        default=False,
+        description="in GRASP, no closing while a support pushes (its frames counted towards "
+        "a release) or while a pad is pushed from outside (a normal force below -contact_n: "
+        "the finger's back on the table): neither is load to squeeze for")
+    max_normal_n: float | None = Field(
+        default=None, gt=0.0,
+        description="the normal force no active finger may exceed, N (None: no limit): "
+        "above it the grasp opens, and the band is capped below it (fragile objects)")
+    slip_gain_max: float | None = Field(
+        default=None, gt=0.0,
+        description="the margin G may rise on incipient slip up to this, dimensionless "
+        "(None: G stays fixed, the paper's law); it never falls below gain in a grasp")
+    slip_drop_ratio: float = Field(
+        default=0.15, gt=0.0, lt=1.0,
+        description="a fall of the mean normal force by this fraction of its reference, "
+        "with the grasp not opening, while the load pulls along gravity, is incipient slip")
+    slip_gain_step: float = Field(
+        default=0.25, gt=0.0,
+        description="relative rise of the margin per incipient slip, dimensionless")
+    slip_safety: float = Field(
+        default=1.3, ge=1.0,
+        description="on a slip the margin is also at least this over the friction the "
+        "pads showed when it began (tangential over normal load), dimensionless")
+    load_rate_s: float = Field(
+        default=0.0, ge=0.0,
+        description="the band's floor also counts this many seconds of the tangential "
+        "load's present rise, s (0: off): a sudden load is answered before it is filtered")
+    ready_frames: int = Field(
+        default=10, ge=1,
+        description="consecutive frames every active finger must touch with the mean in "
+        "the band before the grasp reports itself ready to lift, count")
+
+    @property
+    def extended(self) -> bool:
+        """Whether any extension beyond the paper's law is on."""
+        return (self.close_until_all_touch or self.hold_on_outside_push
+                or self.approach_step_m is not None
+                or self.contact_step_m is not None or self.max_force_rate_n_per_s is not None
+                or self.max_normal_n is not None or self.slip_gain_max is not None
+                or self.load_rate_s > 0.0)
 
     @model_validator(mode="after")
     def _check_relations(self) -> ControllerParams:
@@ -100,6 +160,9 @@ class ControllerParams(BaseModel):
                 raise ValueError(f"size_limits_m must satisfy 0 < min < max, got {low}, {high}")
         if math.hypot(*self.gravity_world) == 0.0:
             raise ValueError("gravity_world must not be the zero vector")
+        if self.slip_gain_max is not None and self.slip_gain_max < self.gain:
+            raise ValueError(f"slip_gain_max ({self.slip_gain_max}) must be at least gain "
+                             f"({self.gain}): the margin never falls below the paper's G")
         return self
 
     def band(self, tangential_n: float) -> tuple[float, float]:

@@ -136,6 +136,19 @@ def test_every_default_is_pinned_as_a_literal() -> None:
         "stale_after_s": 0.1,
         "max_force_n": 50.0,
         "gravity_world": (0.0, 0.0, -1.0),
+        "contact_n": 0.05,
+        "close_until_all_touch": False,
+        "hold_on_outside_push": False,
+        "approach_step_m": None,
+        "contact_step_m": None,
+        "max_force_rate_n_per_s": None,
+        "max_normal_n": None,
+        "slip_gain_max": None,
+        "slip_drop_ratio": 0.15,
+        "slip_gain_step": 0.25,
+        "slip_safety": 1.3,
+        "load_rate_s": 0.0,
+        "ready_frames": 10,
     }
 
 
