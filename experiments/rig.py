@@ -99,7 +99,10 @@ class SynergyController:
         return self.loop.mode
 
     def holding(self) -> bool:
-        """In GRASP with the normal force at or above the band's floor."""
+        """In GRASP with the normal force at or above the band's floor; with the law's
+        extensions on, ready to lift (every active finger touching, steady in the band)."""
+        if self.loop.params.extended:
+            return self.loop.ready_to_lift
         cmd: Command | None = self.loop.last_command
         return (cmd is not None and cmd.mode is Mode.GRASP and cmd.hold is None
                 and cmd.normal_hat_n >= cmd.f_min_n)
@@ -137,6 +140,11 @@ def synergy_factory(hand: object, sensors: FTS3, decoder: PostureDecoder, arm: o
     return SynergyController(loop)
 
 
+#: With the law's extensions on, the normal force a finger may press a catalog object with,
+#: as a fraction of the object's crush limit (the law's ``max_normal_n``).
+CRUSH_MARGIN = 0.7
+
+
 def params_for(base: ControllerParams, decoder: PostureDecoder,
                pregrasp_size_m: float) -> ControllerParams:
     """``base`` with the largest grasp size at the pre-grasp opening (where a grasp starts
@@ -146,12 +154,23 @@ def params_for(base: ControllerParams, decoder: PostureDecoder,
         {**base.model_dump(), "size_limits_m": (low, max(pregrasp_size_m, low + 1e-3))})
 
 
+def object_limits(params: ControllerParams, spec: ObjectSpec) -> ControllerParams:
+    """``params`` told how hard the object may be pressed: with the law's extensions on and
+    no ``max_normal_n`` set, ``CRUSH_MARGIN`` of its crush limit (what a user sets for a
+    fragile object); otherwise unchanged."""
+    if not params.extended or params.max_normal_n is not None:
+        return params
+    return ControllerParams.model_validate(
+        {**params.model_dump(), "max_normal_n": CRUSH_MARGIN * spec.crush_limit_n})
+
+
 class VirtualRig:
     """The full virtual stack for one run; a context manager that tears it all down."""
 
     def __init__(self, spec: ObjectSpec, *, speed: float = math.inf, seed: int = 0,
                  transport: Transport = "memory") -> None:
         self.hand: RH8D | None = None
+        self.spec = spec
         self.transport: Transport = transport
         self.sim = Simulation(spec, speed=speed, lockstep=True,
                               lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, seed=seed,
@@ -180,8 +199,8 @@ class VirtualRig:
         self.sensors = FTS3(self.sim.sensor_port, stale_after_s=STALE_AFTER_S,
                             reader_thread=not inline)
         self.sensors.enable_time()
-        self.controller = factory(self.hand, self.sensors, self.decoder, self.arm, params, log,
-                                  grasp_type)
+        self.controller = factory(self.hand, self.sensors, self.decoder, self.arm,
+                                  object_limits(params, self.spec), log, grasp_type)
         if inline:
             self.sim.answer_with(self.controller.cycle)
         else:
