@@ -28,6 +28,11 @@ DROP_DISTANCE_M = 0.05
 CARRY_PHASES = ("lift", "transport", "hold")
 
 
+def _norm(v: np.ndarray) -> float:
+    """``np.linalg.norm`` of a vector as numpy computes it (its dot, then the root)."""
+    return math.sqrt(v.dot(v))
+
+
 @dataclass
 class _Stats:
     peak_normal_n: float = 0.0
@@ -50,7 +55,7 @@ class Recorder:
 
     def __init__(self, sim: Simulation, active_fingers: Sequence[int]) -> None:
         self._sim = sim
-        self._active = list(active_fingers)
+        self._active = np.array(active_fingers, dtype=np.intp)
         self._lock = threading.Lock()
         self.phase = "approach"
         self.mode: Callable[[], Mode] = lambda: Mode.OPEN
@@ -73,29 +78,31 @@ class Recorder:
     def _on_frame(self, t_s: float) -> None:
         world = self._sim.world
         normals = -world.pad_forces()[self._active, 0]
+        # ndarray.max and .mean are these reductions (mean: the sum over the count).
+        peak = float(np.maximum.reduce(normals))
         mode = self.mode()
         with self._lock:
             s, phase = self.stats, self.phase
             z = float(world.object_pose().pos[2])
             if math.isnan(s.z0):
                 s.z0 = z
-            s.peak_normal_n = max(s.peak_normal_n, float(normals.max()))
+            s.peak_normal_n = max(s.peak_normal_n, peak)
             if phase == "lift":
                 s.lift_end_z = z
             if phase in CARRY_PHASES:
-                s.hold_normal_sum += float(normals.mean())
+                s.hold_normal_sum += float(np.add.reduce(normals) / normals.size)
                 s.hold_frames += 1
                 here = self._sim.world.object_in_hand()
                 if phase != "lift" and s.carry_ref is None:
                     s.carry_ref = here  # where the lift left it in the hand
                 if s.carry_ref is not None and (
-                        float(np.linalg.norm(here - s.carry_ref)) > DROP_DISTANCE_M
+                        _norm(here - s.carry_ref) > DROP_DISTANCE_M
                         or self._touching()):
                     s.dropped = True
                 if phase == "transport":
                     if s.transport_ref is None:
                         s.transport_ref = here
-                    s.slip_m = max(s.slip_m, float(np.linalg.norm(here - s.transport_ref)))
+                    s.slip_m = max(s.slip_m, _norm(here - s.transport_ref))
             if phase == "lower" and math.isnan(s.support_t) and self._touching():
                 s.support_t = t_s
             if mode is Mode.GRASP:

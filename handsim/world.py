@@ -526,8 +526,8 @@ class World:
 
     def object_in_hand(self) -> FloatArray:
         """The object's position in the hand-base frame, m: it moves only when it slips."""
-        base = self.flange_pose()
-        in_base: FloatArray = base.rotation.T @ (self.object_pose().pos - base.pos)
+        # The engine's xmat of a body is mju_quat2Mat of its xquat: Pose.rotation's matrix.
+        in_base: FloatArray = self._base_rot.T @ (self._obj_xpos - self._base_xpos)
         return in_base
 
     def object_velocity(self) -> FloatArray:

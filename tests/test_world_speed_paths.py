@@ -18,6 +18,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from experiments import measure
 from experiments.scripted import TRIPOD_FIRM, TRIPOD_OPEN, place_open_hand, scripted_grasp
 from handsim.model import STALL_CURRENT_MA
 from handsim.physics_plant import PhysicsPlant, _to_int
@@ -289,6 +290,9 @@ def test_the_pad_forces_are_the_numpy_sums_and_each_state_is_computed_once(
     first = world.pad_forces()
     assert first.tobytes() == _pad_forces_reference(world).tobytes()
     assert world.object_touches_support() == _touches_support_reference(world)
+    base = world.flange_pose()
+    in_base = base.rotation.T @ (world.object_pose().pos - base.pos)  # as first written
+    assert world.object_in_hand().tobytes() == in_base.tobytes()
     first[:] = 99.0  # the caller's copy: the world's is untouched
     assert world.pad_forces().tobytes() == _pad_forces_reference(world).tobytes()
     mujoco.mj_step(world.model, world.data)  # behind the world's back
@@ -395,3 +399,18 @@ def test_a_reading_rounds_as_numpy_does(value: float) -> None:
         got = _to_int(value)
     assert got == want
     assert math.isfinite(value)
+
+
+# -- the recorder's reductions -------------------------------------------------------------
+
+@given(st.lists(st.floats(-1e3, 1e3) | st.sampled_from([0.0, -0.0]), min_size=1, max_size=5),
+       st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3))
+def test_the_recorders_reductions_are_numpys(values: list[float], vector: list[float]) -> None:
+    """The peak and mean normal force and the slip distance, as the recorder now takes
+    them, are ndarray.max, ndarray.mean and np.linalg.norm to the bit."""
+    normals = -np.array(values)
+    assert np.float64(np.maximum.reduce(normals)).tobytes() == normals.max().tobytes()
+    assert (np.float64(np.add.reduce(normals) / normals.size).tobytes()
+            == normals.mean().tobytes())
+    v = np.array(vector)
+    assert np.float64(measure._norm(v)).tobytes() == np.float64(np.linalg.norm(v)).tobytes()
