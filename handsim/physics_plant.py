@@ -142,17 +142,24 @@ class PhysicsPlant:
         readings = []
         for p, c, v, (lower, upper, at_lower, per_tick), thermal in zip(
                 positions, currents, speeds, self._servo_constants, self._thermal, strict=True):
-            angle = min(max(p, lower), upper)
-            ticks = min(max(round(at_lower + (angle - lower) / per_tick), 0), TICK_MAX)
-            readings.append(ServoReading(ticks, _to_int(v), _to_int(c),
-                                         round(thermal.advance(c, dt))))
+            angle = lower if p < lower else upper if p > upper else p
+            ticks = round(at_lower + (angle - lower) / per_tick)
+            ticks = 0 if ticks < 0 else TICK_MAX if ticks > TICK_MAX else ticks
+            readings.append(ServoReading(
+                ticks, round(v) if -_INT_SAFE < v < _INT_SAFE else _to_int(v),
+                round(c) if -_INT_SAFE < c < _INT_SAFE else _to_int(c),
+                round(thermal.advance(c, dt))))
         return readings
+
+
+#: Beyond this a value is rounded the way numpy casts it to int64 (see _to_int).
+_INT_SAFE = 2.0 ** 62
 
 
 def _to_int(value: float) -> int:
     """``value`` rounded half to even, as numpy's ``rint(...).astype(int64)`` gives it (which
     wraps a value beyond int64 where Python's ``round`` would not)."""
-    if abs(value) < 2.0 ** 62:
+    if abs(value) < _INT_SAFE:
         return round(value)
     return int(np.rint(np.array([value])).astype(np.int64)[0])
 
