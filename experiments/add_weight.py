@@ -1,4 +1,4 @@
-"""Experiment 5: a person hands over a plastic cup; coins fall in, in steps; it is handed back."""
+"""Experiment 5: a person hands over a plastic cup; coins fall in, in lots; it is handed back."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ from experiments.runner import Experiment, Run
 
 
 def script(run: Run) -> None:
-    """Receive the cup from the person, hold it while three lots of coins fall in (the grip
-    must tighten each time without crushing it), then hand it back."""
+    """Receive the cup from the person, hold it while lots of coins fall in (the run's: three
+    lots of four 5 g coins by default, each landing at once; the grip must tighten each time
+    without crushing it), then hand it back."""
     run.receive()
-    run.add_coins(steps=3, coins_per_step=4, interval_s=2.5)
+    run.add_coins()
     run.handover()
 
 
@@ -20,4 +21,5 @@ EXPERIMENT = Experiment(
     grasp_type="tripod",
     script=script,
     from_person=True,
+    coin_lots=True,
 )

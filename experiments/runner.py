@@ -6,7 +6,12 @@ the stack, runs the script, and writes the MCAP log, the paper-style PNG and the
 
 On the virtual hand the arm and the person are scripted and the outcome is measured from
 the physics. On a real hand (``RunConfig.port`` and ``sensor_port``) the operator is the arm
-and the person: each step prints what to do and waits for Enter; motion figures are NaN.
+and the person: each step prints what to do and waits for Enter (or ``RunConfig.step_s``);
+what only the simulator knows (lift, slip, drop, crush) is reported as not measured.
+
+A run's grasp is the experiment's own when the object's catalog entry lists it, else the
+object's first suitable grasp (:func:`choose_grasp` says so); a grasp the catalog does not
+list for the object is refused.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from controller.law import ACTIVE_FINGERS, GraspType, Mode
 from controller.loop import LoopStopped
 from controller.params import ControllerParams
 from experiments.arm import ArmError
-from experiments.measure import Recorder
+from experiments.measure import DROP_DISTANCE_M, Recorder
 from experiments.outcome import Outcome
 from experiments.placement import BELOW_TOP_M, GraspPlacement, place, posture
 from experiments.rig import (
@@ -36,7 +41,7 @@ from experiments.rig import (
 from fts3 import FTS3Error
 from handsim import objects
 from handsim.objects import ObjectSpec
-from handsim.simulation import SimulationError
+from handsim.simulation import Simulation, SimulationError
 from rh8d.errors import RH8DError
 from seriallink.endpoint import Transport
 
@@ -63,6 +68,10 @@ LOWER_PAST_M = 0.02
 OFFER_HEIGHT_M = 0.15
 #: How hard the person holds the offered object, N (gently: it centres itself in the grasp).
 OFFER_FORCE_N = 1.0
+#: The add-weight experiment's lots: four 5 g coins each, three of them, 2.5 s apart.
+LOT_KG = 4 * objects.COIN_MASS_KG
+LOTS = 3
+LOT_INTERVAL_S = 2.5
 
 
 @dataclass(frozen=True)
@@ -81,11 +90,18 @@ class RunConfig:
     controller: ControllerFactory = synergy_factory
     #: How a real-hand run shows the operator a step and waits for Enter.
     prompt: Callable[[str], str] = input
+    #: On a real hand: each operator step lasts this long, s, instead of waiting for Enter.
+    step_s: float | None = None
+    #: The seed of the virtual sensors' noise.
     seed: int = 0
     plot: bool = True
     log: bool = True
     #: The virtual hand's serial lines: in process (fast, the default) or ptys.
     transport: Transport = "memory"
+    #: Mass of one lot of coins, kg, and how many lots (an experiment that drops coins only;
+    #: None: ``LOT_KG``, ``LOTS``).
+    lot_kg: float | None = None
+    lots: int | None = None
 
 
 @dataclass(frozen=True)
@@ -102,15 +118,20 @@ class Experiment:
     #: Grasp depth under the object's top per object, m (the grasp pose is given, as in
     #: the paper; default ``placement.BELOW_TOP_M``).
     below_top_m: dict[str, float] = field(default_factory=dict)
+    #: The script drops lots of coins into the object (``RunConfig.lot_kg`` and ``lots``).
+    coin_lots: bool = False
 
 
 class Run:
     """The steps an experiment script calls, on the virtual rig."""
 
     def __init__(self, rig: VirtualRig, recorder: Recorder, controller: GraspController,
-                 placement: GraspPlacement, grasp_type: str) -> None:
+                 placement: GraspPlacement, grasp_type: str, *, lot_kg: float = LOT_KG,
+                 lots: int = LOTS) -> None:
         self.rig, self.recorder, self.controller = rig, recorder, controller
         self.placement, self.grasp_type = placement, grasp_type
+        #: The lots of coins :meth:`add_coins` drops unless told otherwise (the run's config).
+        self.lot_kg, self.lots = lot_kg, lots
         self.details: dict[str, float] = {}
         self.lift_m = math.nan
 
@@ -205,32 +226,104 @@ class Run:
         self.rig.person.let_go()
         self.lift(0.05)
 
-    def add_coins(self, steps: int = 3, coins_per_step: int = 4, interval_s: float = 2.5,
-                  ) -> None:
-        """Coins fall into the object in steps while it is held; records how the grasp size
-        answered each step (``details``: tightened steps, sizes)."""
+    def add_coins(self, lots: int | None = None, lot_kg: float | None = None,
+                  interval_s: float = LOT_INTERVAL_S) -> None:
+        """``lots`` lots of ``lot_kg`` each (default: the run's) fall into the object while it
+        is held, ``interval_s`` apart, each landing at once; records how the grasp size
+        answered each (``details``: the sizes before and after each lot, and
+        ``tightened_steps``: the lots answered by a tightening while the object was still
+        in the hand, judged from the physics by :class:`HeldWatch`)."""
         self._phase("hold")
+        lots = self.lots if lots is None else lots
+        lot_kg = self.lot_kg if lot_kg is None else lot_kg
         person = self.rig.person
-        person.add_mass(objects.COIN_MASS_KG * coins_per_step, steps, interval_s)
-        self.rig.wait_sim(steps * interval_s + 0.5)
+        person.add_mass(lot_kg, lots, interval_s)
+        watch = HeldWatch(self.rig.sim, self.recorder)
+        self.rig.wait_for(watch, lots * interval_s + 0.5)
         tightened = 0
         for i, t in enumerate(person.mass_times_s):
             before = self.recorder.size_at(t)
-            after = self.recorder.size_at(t + interval_s - 0.1)
+            end = t + interval_s - 0.1
+            after = self.recorder.size_at(end)
             self.details[f"size_before_step{i + 1}_mm"] = 1000 * before
             self.details[f"size_after_step{i + 1}_mm"] = 1000 * after
-            tightened += after < before
+            tightened += after < before and watch.held_until(end)
         self.details["mass_steps"] = len(person.mass_times_s)
         self.details["tightened_steps"] = tightened
 
 
+class HeldWatch:
+    """Whether the object is still in the hand, frame by frame, from the physics.
+
+    Called after each frame (a :meth:`VirtualRig.wait_for` predicate that never ends the
+    wait): the object has left the hand once the recorder calls it dropped, or it lies more
+    than ``DROP_DISTANCE_M`` from where it was in the hand when the watch began.
+    """
+
+    def __init__(self, sim: Simulation, recorder: Recorder) -> None:
+        self._sim, self._recorder = sim, recorder
+        self._start = sim.object_in_hand()
+        #: Simulated time of the first frame the object was out of the hand (inf: never).
+        self.left_s = math.inf
+
+    def __call__(self) -> bool:
+        if math.isinf(self.left_s):
+            moved = float(np.linalg.norm(self._sim.object_in_hand() - self._start))
+            if self._recorder.stats.dropped or moved > DROP_DISTANCE_M:
+                self.left_s = self._sim.time
+        return False
+
+    def held_until(self, t_s: float) -> bool:
+        """The object was in the hand at every frame up to simulated time ``t_s``."""
+        return self.left_s > t_s
+
+
+def choose_grasp(experiment: Experiment, spec: ObjectSpec,
+                 requested: str | None = None) -> tuple[str, str]:
+    """The grasp of a run and, when it is not the one asked for, why (one line, else "").
+
+    ``requested`` (a grasp the catalog must list for the object: ValueError otherwise, naming
+    the ones it lists); None: the experiment's own grasp if the object suits it, else the
+    object's first suitable grasp.
+    """
+    if requested is not None:
+        GraspType(requested)  # an unknown name: ValueError
+        if requested not in spec.grasps:
+            raise ValueError(f"the {spec.name} does not suit a {requested} grasp; the catalog "
+                             f"lists {', '.join(spec.grasps)} for it")
+        return requested, ""
+    if experiment.grasp_type in spec.grasps:
+        return experiment.grasp_type, ""
+    first = spec.grasps[0]
+    return first, (f"{experiment.name}: the {spec.name} does not suit a "
+                   f"{experiment.grasp_type}; using {first}, its first suitable grasp")
+
+
 def resolve(experiment: Experiment, config: RunConfig) -> tuple[ObjectSpec, str]:
-    """The object (with any mass or friction override) and grasp type of a run."""
+    """The object (with any mass or friction override) and grasp type of a run
+    (:func:`choose_grasp`); ValueError for settings the run cannot take."""
     spec = objects.get(config.object or experiment.object)
     spec = spec.with_(mass_kg=config.mass_kg, friction=config.friction)
-    grasp_type = config.grasp_type or experiment.grasp_type
-    GraspType(grasp_type)
+    grasp_type, _ = choose_grasp(experiment, spec, config.grasp_type)
+    lots_of(experiment, config)
     return spec, grasp_type
+
+
+def lots_of(experiment: Experiment, config: RunConfig) -> tuple[float, int]:
+    """The mass of one lot of coins, kg, and the number of lots of a run; ValueError for an
+    experiment that drops none, or a lot that is not a positive mass."""
+    if not experiment.coin_lots:
+        if config.lot_kg is not None or config.lots is not None:
+            raise ValueError(f"{experiment.name} drops no coins: lot_kg and lots are for an "
+                             "experiment that does (add_weight)")
+        return LOT_KG, LOTS
+    lot_kg = LOT_KG if config.lot_kg is None else config.lot_kg
+    count = LOTS if config.lots is None else config.lots
+    if not (math.isfinite(lot_kg) and lot_kg > 0):
+        raise ValueError(f"a lot of coins must have a positive mass, got {lot_kg} kg")
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f"lots must be a whole number >= 1, got {count!r}")
+    return lot_kg, count
 
 
 def run_experiment(experiment: Experiment, config: RunConfig = RunConfig()) -> Outcome:
@@ -239,6 +332,9 @@ def run_experiment(experiment: Experiment, config: RunConfig = RunConfig()) -> O
         from experiments.hardware import run_on_hardware
 
         return run_on_hardware(experiment, config, config.prompt)
+    if config.step_s is not None:
+        raise ValueError("step_s times the operator's steps on a real hand (give port and "
+                         "sensor_port)")
     spec, grasp_type = resolve(experiment, config)
     out = config.out_dir or Path("runs") / experiment.name
     out.mkdir(parents=True, exist_ok=True)
@@ -252,7 +348,8 @@ def run_experiment(experiment: Experiment, config: RunConfig = RunConfig()) -> O
         controller = rig.start(config.controller, params, log, GraspType(grasp_type))
         recorder.mode = lambda: controller.mode
         recorder.grasp_size = _size_reader(controller)
-        run = Run(rig, recorder, controller, placement, grasp_type)
+        lot_kg, count = lots_of(experiment, config)
+        run = Run(rig, recorder, controller, placement, grasp_type, lot_kg=lot_kg, lots=count)
         error = ""
         try:
             experiment.script(run)

@@ -115,25 +115,17 @@ def test_add_weight_tightens_after_each_step_of_coins_without_crushing_the_cup(
     assert outcome.mass_kg == pytest.approx(0.010)
 
 
-def _coins_in_lots_of(coins: int) -> Experiment:
-    """The cup experiment with ``coins`` coins (5 g each) per lot instead of four."""
-    def script(run: Run) -> None:
-        run.receive()
-        run.add_coins(steps=3, coins_per_step=coins, interval_s=2.5)
-        run.handover()
-    return replace(EXPERIMENTS["add_weight"], script=script)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("coins", [
-    2, 6,
+@pytest.mark.parametrize("lot_g", [
+    10, 30,
     # Measured limit: a lot of 40 g or more, landing at once, pulls the lightly held cup out
     # of the grip within two frames, before the grasp can close. Strict: reports a fix.
-    pytest.param(12, marks=pytest.mark.xfail(strict=True, reason="60 g at once drops the cup")),
+    pytest.param(60, marks=pytest.mark.xfail(strict=True, reason="60 g at once drops the cup")),
 ])
 def test_the_cup_is_held_and_answered_for_lighter_and_heavier_lots(
-        tmp_path: Path, coins: int) -> None:
-    outcome = _run("add_weight", tmp_path, _coins_in_lots_of(coins))
+        tmp_path: Path, lot_g: int) -> None:
+    outcome = run_experiment(EXPERIMENTS["add_weight"],
+                             RunConfig(out_dir=tmp_path, lot_kg=lot_g / 1000))
     _held_and_let_go_at_the_support(outcome, lift_mm=50.0)
     assert outcome.details["tightened_steps"] == 3
 
