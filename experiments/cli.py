@@ -3,6 +3,11 @@
 ``python examples/<experiment>.py [options]`` runs it and prints a one-line summary on
 stdout; with ``--json`` stdout holds exactly one JSON document (the outcome) and the summary
 goes to stderr, so ``--json | jq .`` works. Exit status 0 when the outcome is a success.
+
+Without ``--grasp`` a run uses the experiment's own grasp if the object suits it, else the
+object's first suitable grasp, and says so on stderr; a ``--grasp`` the catalog does not list
+for the object is a usage error (exit 2). On a real hand each step waits for Enter on a
+terminal, or lasts ``--step-s`` seconds.
 """
 
 from __future__ import annotations
@@ -13,16 +18,17 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from controller.law import GraspType
 from controller.params import ControllerParams
 from experiments.command import EXPECTED_ERRORS
-from experiments.runner import Experiment, RunConfig, run_experiment
+from experiments.runner import LOT_KG, LOTS, Experiment, RunConfig, choose_grasp, run_experiment
 from handsim import objects
-from rh8d.cli_args import CommandParser, one_line, real
+from rh8d.cli_args import CommandParser, integer, one_line, positive_seconds, real
 from seriallink.endpoint import TRANSPORTS
 
 _positive = real(above=0.0)
 #: What a run reports as one line with exit status 1 (ValueError: settings RunConfig refuses;
-#: EOFError: no operator on a real hand's run, see :func:`ask_on_stderr`).
+#: EOFError: the operator's stdin closed during a real hand's run, see :func:`ask_on_stderr`).
 _FAILURES: tuple[type[BaseException], ...] = (*EXPECTED_ERRORS, ValueError, EOFError)
 
 
@@ -44,8 +50,20 @@ def build_parser(experiment: Experiment) -> argparse.ArgumentParser:
     parser.add_argument("--sensor-port", help="the real hand's FTS3 sensor port")
     parser.add_argument("--object", choices=sorted(objects.CATALOG), default=experiment.object,
                         help=f"object from the catalog (default: {experiment.object})")
+    parser.add_argument("--grasp", choices=[g.value for g in GraspType], metavar="TYPE",
+                        help=f"grasp type ({', '.join(g.value for g in GraspType)}), one the "
+                        f"catalog lists for the object (default: {experiment.grasp_type} if "
+                        "the object suits it, else its first suitable grasp)")
     parser.add_argument("--mass", type=_positive, metavar="KG", help="override the object's mass")
     parser.add_argument("--friction", type=_positive, help="override the object's friction")
+    parser.add_argument("--seed", type=integer(0), default=0, metavar="N",
+                        help="seed of the virtual sensors' noise (default: 0)")
+    if experiment.coin_lots:
+        parser.add_argument("--lot-g", type=_positive, metavar="G",
+                            help=f"mass of one lot of coins, landing at once, g (default: "
+                            f"{1000 * LOT_KG:g})")
+        parser.add_argument("--lots", type=integer(1), metavar="N",
+                            help=f"how many lots fall in (default: {LOTS})")
     parser.add_argument("--speed", type=_speed, default=math.inf, metavar="K",
                         help="simulated seconds per wall second, or 'max' (default: max; "
                         "every frame waits for the controller, so results do not depend on it)")
@@ -59,6 +77,9 @@ def build_parser(experiment: Experiment) -> argparse.ArgumentParser:
                         help="controller parameters (default: the tuned ones)")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help=f"where the log and plot go (default: runs/{experiment.name}/)")
+    parser.add_argument("--step-s", type=positive_seconds, metavar="SECONDS",
+                        help="on a real hand: each operator step lasts this long instead of "
+                        "waiting for Enter (needed when stdin is not a terminal)")
     parser.add_argument("--json", action="store_true",
                         help="print the outcome as one JSON document on stdout (the summary "
                         "goes to stderr)")
@@ -71,11 +92,16 @@ def ask_on_stderr(text: str) -> str:
     A closed stdin raises EOFError: a real hand's run does not go on without its operator.
     """
     print(text, end="", file=sys.stderr, flush=True)
-    line = sys.stdin.readline()
+    line = sys.stdin.readline() if sys.stdin is not None else ""
     if not line:
         raise EOFError("stdin is closed: on a real hand the operator confirms each step "
-                       "with Enter")
+                       "with Enter (or give --step-s S)")
     return line
+
+
+def _interactive() -> bool:
+    """Stdin is a terminal (an operator can press Enter)."""
+    return sys.stdin is not None and sys.stdin.isatty()
 
 
 def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
@@ -83,16 +109,32 @@ def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
     stopped run (one line), 2 on bad options."""
     parser = build_parser(experiment)
     args = parser.parse_args(argv)
-    if (args.port is None) != (args.sensor_port is None):
-        print(f"{parser.prog}: error: give both --port and --sensor-port for a real hand",
-              file=sys.stderr)
+
+    def usage(message: str) -> int:
+        print(f"{parser.prog}: error: {message}", file=sys.stderr)
         return 2
+    if (args.port is None) != (args.sensor_port is None):
+        return usage("give both --port and --sensor-port for a real hand")
+    if args.step_s is not None and args.port is None:
+        return usage("argument --step-s: it times the operator's steps on a real hand "
+                     "(give --port and --sensor-port)")
+    if args.port is not None and args.step_s is None and not _interactive():
+        return usage("stdin is not a terminal: run it interactively or give --step-s S")
+    try:
+        grasp, note = choose_grasp(experiment, objects.get(args.object), args.grasp)
+    except ValueError as err:
+        return usage(f"argument --grasp: {one_line(err)}")
+    if note:
+        print(note, file=sys.stderr, flush=True)
+    lot_g, lots = (args.lot_g, args.lots) if experiment.coin_lots else (None, None)
     try:
         params = ControllerParams.load(args.params) if args.params else RunConfig().params
         config = RunConfig(object=args.object, mass_kg=args.mass, friction=args.friction,
-                           speed=args.speed, out_dir=args.out, port=args.port,
-                           sensor_port=args.sensor_port, params=params,
-                           prompt=ask_on_stderr, transport=args.transport)
+                           grasp_type=grasp, seed=args.seed, speed=args.speed,
+                           out_dir=args.out, port=args.port, sensor_port=args.sensor_port,
+                           params=params, prompt=ask_on_stderr, step_s=args.step_s,
+                           transport=args.transport,
+                           lot_kg=None if lot_g is None else lot_g / 1000, lots=lots)
         outcome = run_experiment(experiment, config)
     except _FAILURES as err:
         print(f"{experiment.name}: {one_line(err)}", file=sys.stderr)

@@ -1,8 +1,9 @@
 # Bad command-line input: one line on stderr, exit 2, no traceback; found by walking the parsers.
-"""Every subcommand of ``rh8d`` and ``synergy`` is walked: an unknown option, its missing
-required arguments, a wrong choice for each option with choices, and values no typed option may
-take ("x", "nan", "inf"). Each must be refused while parsing, in one line that names the option.
-A few cases run as processes to show what a user sees; the argparse types are property-tested.
+"""Every subcommand of ``rh8d`` and ``synergy`` and every experiment program is walked: an
+unknown option, its missing required arguments, a wrong choice for each option with choices,
+and values no typed option may take ("x", "nan", "inf"). Each must be refused while parsing,
+in one line that names the option. A few cases run as processes to show what a user sees; the
+argparse types are property-tested.
 """
 
 from __future__ import annotations
@@ -71,6 +72,52 @@ def _cases() -> Iterator[tuple[str, list[str], str]]:
 
 
 CASES = list(_cases())
+#: Values an experiment program's option takes on purpose ('inf': as fast as the host runs).
+ACCEPTED = {"--speed": {"inf"}}
+
+
+def _program_cases() -> Iterator[tuple[str, list[str], str]]:
+    """(experiment, argv, what the error line must name) for every experiment program."""
+    for name, experiment in sorted(EXPERIMENTS.items()):
+        parser = experiments_cli.build_parser(experiment)
+        yield name, ["--no-such-option"], "unrecognized arguments: --no-such-option"
+        for action in parser._actions:
+            if not action.option_strings or action.nargs == 0:
+                continue
+            option = action.option_strings[-1]
+            if action.choices is not None:
+                yield name, [option, "no-such-choice"], f"argument {option}"
+            if action.type not in FREE_TEXT:
+                for bad in BAD_VALUES:
+                    if bad not in ACCEPTED.get(option, set()):
+                        yield name, [option, bad], f"argument {option}"
+
+
+PROGRAM_CASES = list(_program_cases())
+
+
+def test_the_walk_covers_every_program_and_its_options() -> None:
+    walked = {(name, argv[0]) for name, argv, _ in PROGRAM_CASES}
+    for name in EXPERIMENTS:
+        assert {(name, option) for option in ("--object", "--grasp", "--mass", "--friction",
+                                              "--seed", "--speed", "--transport", "--step-s")
+                } <= walked
+    assert {("add_weight", "--lot-g"), ("add_weight", "--lots")} <= walked
+    assert ("pick_and_place", "--lot-g") not in walked  # only the program that drops coins
+
+
+@pytest.mark.parametrize(("name", "argv", "names"), PROGRAM_CASES,
+                         ids=[f"{n} {' '.join(a)}" for n, a, _ in PROGRAM_CASES])
+def test_bad_program_arguments_are_one_usage_line(
+    name: str, argv: list[str], names: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    parser = experiments_cli.build_parser(EXPERIMENTS[name])
+    with pytest.raises(SystemExit) as exit:
+        parser.parse_args(argv)
+    out, err = capsys.readouterr()
+    assert exit.value.code == 2 and out == ""
+    (line,) = err.splitlines()
+    assert ": error: " in line and names in line
 
 
 def test_the_walk_covers_every_subcommand() -> None:
@@ -152,6 +199,9 @@ def test_failures_are_one_line_with_exit_1(argv: list[str], words: str) -> None:
     (["--speed", "x"], "argument --speed: expected a number, got 'x' (or 'max')"),
     (["--speed", "0"], "argument --speed: must be > 0, got 0 (or 'max')"),
     (["--object", "anvil"], "argument --object: invalid choice: 'anvil'"),
+    (["--grasp", "fist"], "argument --grasp: invalid choice: 'fist'"),
+    (["--seed", "1.5"], "argument --seed: expected a whole number, got '1.5'"),
+    (["--step-s", "0"], "argument --step-s: must be > 0, got 0"),
 ])
 def test_example_programs_refuse_bad_settings(
     argv: list[str], message: str, capsys: pytest.CaptureFixture[str]

@@ -10,6 +10,7 @@ four are slow.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +18,7 @@ from typing import Any
 
 import pytest
 
-from experiments.hardware import INSTRUCTIONS
+from experiments.hardware import instructions
 from handsim import VirtualHand
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -53,32 +54,43 @@ def test_an_experiment_prints_its_outcome_alone_and_the_summary_on_stderr(
 
 def test_a_real_hand_run_asks_the_operator_on_stderr(virtual_hand: VirtualHand,
                                                     tmp_path: Path) -> None:
-    """The virtual hand without physics stands in for a real one: nothing touches the pads,
-    so the hand lets go at once; what matters is where the three instructions went."""
+    """The virtual hand without physics stands in for a real one, an operator on a terminal
+    (a pty on stdin) presses Enter three times; what matters is where the instructions went."""
     assert virtual_hand.sensor_port is not None
-    result, outcome = run([sys.executable, "examples/pick_and_place.py", "--json",
-                           "--port", virtual_hand.control_port,
-                           "--sensor-port", virtual_hand.sensor_port, "--out", str(tmp_path)],
-                          stdin="\n\n\n")
+    operator, terminal = os.openpty()
+    try:
+        os.write(operator, b"\n\n\n")
+        result = subprocess.run([sys.executable, "examples/pick_and_place.py", "--json",
+                                 "--port", virtual_hand.control_port,
+                                 "--sensor-port", virtual_hand.sensor_port,
+                                 "--out", str(tmp_path)],
+                                capture_output=True, text=True, timeout=120, cwd=ROOT,
+                                stdin=terminal)
+    finally:
+        os.close(terminal)
+        os.close(operator)
+    assert "Traceback" not in result.stderr, result.stderr
+    outcome = json.loads(result.stdout)
     assert outcome["experiment"] == "pick_and_place" and outcome["lift_mm"] is None
-    for step in INSTRUCTIONS["pick_and_place"]:
+    for step in instructions("pick_and_place", "bottle", "tripod"):
         assert f"{step} [Enter] " in result.stderr
     assert result.stderr.splitlines()[-1].split("[Enter] ")[-1].startswith("pick_and_place [")
 
 
-def test_a_real_hand_run_without_an_operator_is_one_line(virtual_hand: VirtualHand,
-                                                        tmp_path: Path) -> None:
+def test_a_real_hand_run_without_a_terminal_says_what_it_needs(virtual_hand: VirtualHand,
+                                                               tmp_path: Path) -> None:
+    """Refused before the hand is touched: one usage line, exit 2, nothing on stdout."""
     assert virtual_hand.sensor_port is not None
     result = subprocess.run([sys.executable, "examples/pick_and_place.py", "--json",
                              "--port", virtual_hand.control_port,
                              "--sensor-port", virtual_hand.sensor_port, "--out", str(tmp_path)],
                             capture_output=True, text=True, timeout=120, cwd=ROOT,
                             stdin=subprocess.DEVNULL)
-    assert result.returncode == 1 and result.stdout == ""
-    assert result.stderr.splitlines()[-1].endswith(
-        "pick_and_place: stdin is closed: on a real hand the operator confirms each step "
-        "with Enter")
-    assert "Traceback" not in result.stderr
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.splitlines() == [
+        "pick_and_place.py: error: stdin is not a terminal: run it interactively or give "
+        "--step-s S"]
+    assert not (tmp_path / "pick_and_place.mcap").exists()
 
 
 def test_doctor_of_a_healthy_hand_prints_one_document_and_nothing_else(
