@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,10 +23,24 @@ from types import TracebackType
 from typing import Any, BinaryIO
 
 import numpy as np
+import zstandard
+from mcap.data_stream import RecordBuilder
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Message,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
 from mcap.stream_reader import StreamReader
-from mcap.writer import Writer
+from pydantic_core import to_json
 from zstandard import ZstdError
 
 from controller.law import (
@@ -73,9 +88,33 @@ def _enc_array(a: FloatArray) -> Any:
 
 
 def _dec_array(data: Any) -> FloatArray:
+    try:  # numpy reads null as NaN and "inf", "-inf" as the infinities, as _dec does
+        return np.array(data, dtype=np.float64)
+    except (ValueError, TypeError):
+        pass
+
     def walk(x: Any) -> Any:
         return [walk(v) for v in x] if isinstance(x, list) else _dec(x)
     return np.array(walk(data), dtype=np.float64)
+
+
+_INFINITIES = (math.inf, -math.inf)
+
+
+def _json(data: Any) -> bytes:
+    """``data`` as compact JSON, NaN as null; call it only when ``data`` holds no infinity
+    (``_enc`` writes those as strings). pydantic-core's serializer: a float's shortest
+    digits, as ``json`` writes them, for a tenth of the cost (the exponent may be written
+    otherwise, e.g. 0.00001 for 1e-05; every float still reads back to the same bits)."""
+    return to_json(data, inf_nan_mode="null")
+
+
+def _array_json(a: FloatArray) -> bytes:
+    """An array's JSON: nested lists of its values, NaN null, infinities as strings."""
+    flat = a.ravel().tolist()
+    if math.inf in flat or -math.inf in flat:
+        return _json(_enc_array(a))
+    return _json(flat if a.ndim == 1 else a.tolist())
 
 
 def _state_json(s: ControllerState) -> dict[str, Any]:
@@ -92,21 +131,18 @@ def _state_from(d: dict[str, Any]) -> ControllerState:
 
 
 class _ArrayText:
-    """One field's JSON text, rendered again only when the array's bits change: float repr
-    is most of a log's cost, and pad frames and arm orientation change rarely."""
+    """One field's JSON, rendered again only when the array's bits change: pad frames and
+    the arm's orientation change far less often than every cycle."""
 
     def __init__(self) -> None:
-        self._key: tuple[str, tuple[int, ...], bytes] | None = None
-        self._text = ""
+        self._key: tuple[np.dtype[Any], tuple[int, ...], bytes] | None = None
+        self._text = b""
 
-    def __call__(self, a: FloatArray) -> str:
-        key = (a.dtype.str, a.shape, a.tobytes())
+    def __call__(self, a: FloatArray) -> bytes:
+        key = (a.dtype, a.shape, a.tobytes())
         if key != self._key:
-            self._key, self._text = key, _ENCODER.encode(_enc_array(a))
+            self._key, self._text = key, _array_json(a)
         return self._text
-
-
-_OBS_ARRAYS = ("normal_n", "tangential_n", "pad_rotations", "hand_orientation")
 
 
 def _obs_from(d: dict[str, Any]) -> Observation:
@@ -130,6 +166,21 @@ def _cmd_json(c: Command) -> dict[str, Any]:
     return out
 
 
+def _cmd_bytes(c: Command) -> bytes:
+    """The command's JSON object, ``_cmd_json(c)``, built directly when no value is infinite."""
+    net = c.net_force_world_n
+    values = (c.grasp_size_m, c.normal_hat_n, c.tangential_hat_n, c.f_min_n, c.f_max_n,
+              c.angle_to_gravity_rad, *net)
+    if math.inf in values or -math.inf in values:
+        return _json(_cmd_json(c))
+    return _json({"grasp_size_m": c.grasp_size_m, "normal_hat_n": c.normal_hat_n,
+                  "tangential_hat_n": c.tangential_hat_n, "f_min_n": c.f_min_n,
+                  "f_max_n": c.f_max_n, "angle_to_gravity_rad": c.angle_to_gravity_rad,
+                  "grasp_type": c.grasp_type.value, "mode": c.mode.value,
+                  "hold": None if c.hold is None else c.hold.value, "net_force_world_n": net,
+                  "support_count": c.support_count, "support_armed": c.support_armed})
+
+
 def _cmd_from(d: dict[str, Any]) -> Command:
     x, y, z = (_dec(v) for v in d["net_force_world_n"])
     floats = {name: _dec(d[name]) for name in _COMMAND_FLOATS}
@@ -143,6 +194,147 @@ def _cmd_from(d: dict[str, Any]) -> Command:
 _ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
 
 
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+_MESSAGE = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, two times
+_MESSAGE_FIELDS = _MESSAGE.size - 9  # what a message record holds besides its data
+_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, entries' length
+
+
+class _McapFile:
+    """An MCAP writer whose files are ``mcap.writer.Writer``'s, byte for byte, with its
+    defaults (zstd chunks of ``chunk_size`` bytes, every index, the statistics, the summary
+    offsets, CRCs): every record is written by ``mcap.records`` itself except the messages,
+    which are packed here with one ``struct`` call (``Writer.add_message`` takes ten times
+    as long, most of a cycle's log)."""
+
+    def __init__(self, stream: BinaryIO, chunk_size: int, profile: str, library: str) -> None:
+        self._stream = stream
+        self._chunk_size = chunk_size
+        self._chunk = bytearray()  # the open chunk's records, uncompressed
+        self._chunk_messages = 0
+        self._chunk_start = self._chunk_end = 0  # its message times
+        self._indexes: dict[int, list[int]] = {}  # its messages' (time, offset) by channel
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._schemas: list[Schema] = []
+        self._channels: list[Channel] = []
+        self._counts: dict[int, int] = {}  # messages by channel
+        self._messages = self._chunks = self._start = self._end = 0
+        stream.write(_MCAP_MAGIC)
+        stream.write(_records(Header(profile, library)))
+
+    def schema(self, name: str, encoding: str, data: bytes) -> int:
+        schema = Schema(id=len(self._schemas) + 1, data=data, encoding=encoding, name=name)
+        self._schemas.append(schema)
+        self._chunk += _records(schema)
+        return int(schema.id)
+
+    def channel(self, topic: str, message_encoding: str, schema_id: int) -> int:
+        channel = Channel(id=len(self._channels) + 1, topic=topic,
+                          message_encoding=message_encoding, metadata={}, schema_id=schema_id)
+        self._channels.append(channel)
+        self._chunk += _records(channel)
+        return int(channel.id)
+
+    def message(self, channel: int, time: int, data: bytes, sequence: int) -> None:
+        """One message, logged and published at ``time`` (ns)."""
+        if not self._messages or time < self._start:
+            self._start = time
+        if time > self._end:
+            self._end = time
+        self._messages += 1
+        self._counts[channel] = self._counts.get(channel, 0) + 1
+        chunk = self._chunk
+        if not self._chunk_messages or time < self._chunk_start:
+            self._chunk_start = time
+        if time > self._chunk_end:
+            self._chunk_end = time
+        self._chunk_messages += 1
+        index = self._indexes.get(channel)
+        if index is None:
+            index = self._indexes[channel] = []
+        index += (time, len(chunk))
+        chunk += _MESSAGE.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel, sequence,
+                               time, time)
+        chunk += data
+        if len(chunk) > self._chunk_size:
+            self._close_chunk()
+
+    def _close_chunk(self) -> None:
+        if not self._chunk_messages:
+            return
+        self._chunks += 1
+        data = bytes(self._chunk)
+        compressed = zstandard.compress(data)
+        chunk = Chunk(compression="zstd", data=compressed, message_start_time=self._chunk_start,
+                      message_end_time=self._chunk_end, uncompressed_crc=zlib.crc32(data),
+                      uncompressed_size=len(data))
+        start = self._stream.tell()
+        record = _records(chunk)
+        self._stream.write(record)
+        at = start + len(record)
+        offsets, indexes = {}, bytearray()
+        for channel, entries in self._indexes.items():  # (time, offset) pairs, flat
+            offsets[channel] = at + len(indexes)
+            size = 8 * len(entries)
+            indexes += _INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + size, channel, size)
+            indexes += struct.pack(f"<{len(entries)}Q", *entries)
+        index_records = bytes(indexes)
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=self._chunk_start, message_end_time=self._chunk_end,
+            chunk_start_offset=start, chunk_length=len(record), message_index_offsets=offsets,
+            message_index_length=len(index_records), compression="zstd",
+            compressed_size=len(compressed), uncompressed_size=len(data)))
+        self._stream.write(index_records)
+        self._chunk = bytearray()
+        self._chunk_messages = self._chunk_start = self._chunk_end = 0
+        self._indexes = {}
+
+    def finish(self) -> None:
+        """The last chunk, the data end and the summary with its offsets, the footer."""
+        self._close_chunk()
+        stream = self._stream
+        stream.write(_records(DataEnd(data_section_crc=0)))
+        summary_start = stream.tell()
+        summary = RecordBuilder()
+        groups = []
+        statistics = Statistics(
+            attachment_count=0, channel_count=len(self._channels),
+            channel_message_counts=self._counts, chunk_count=self._chunks,
+            message_count=self._messages, message_end_time=self._end,
+            message_start_time=self._start, metadata_count=0, schema_count=len(self._schemas))
+        for opcode, records in ((Opcode.SCHEMA, self._schemas), (Opcode.CHANNEL, self._channels),
+                                (Opcode.STATISTICS, [statistics]),
+                                (Opcode.CHUNK_INDEX, self._chunk_indexes),
+                                (Opcode.ATTACHMENT_INDEX, []), (Opcode.METADATA_INDEX, [])):
+            group_start = summary.count
+            for record in records:
+                record.write(summary)
+            groups.append(SummaryOffset(group_opcode=opcode, group_start=summary_start
+                                        + group_start, group_length=summary.count - group_start))
+        offsets_start = summary_start + summary.count
+        for group in groups:
+            group.write(summary)
+        data = summary.end()  # type: ignore[no-untyped-call]
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start,
+                                     offsets_start), zlib.crc32(data))
+        stream.write(data)
+        stream.write(_records(Footer(summary_start=summary_start,
+                                     summary_offset_start=offsets_start, summary_crc=crc)))
+        stream.write(_MCAP_MAGIC)
+
+
+def _stamp(time_s: float) -> int:
+    """A record's time, ns (never before 0)."""
+    return max(0, round(time_s * 1e9))
+
+
+def _records(*records: Any) -> bytes:
+    builder = RecordBuilder()
+    for record in records:
+        record.write(builder)
+    return bytes(builder.end())  # type: ignore[no-untyped-call]
+
+
 class RunLogWriter:
     """Writes one run: open it, :meth:`write` every cycle, close it (a context manager)."""
 
@@ -151,43 +343,45 @@ class RunLogWriter:
                  chunk_bytes: int = 64 * 1024) -> None:
         """Start a log; ``chunk_bytes`` bounds what a crash can lose (about a second)."""
         self._file: BinaryIO = Path(path).open("wb")  # noqa: SIM115 (closed by close())
-        self._writer = Writer(self._file, chunk_size=chunk_bytes)
-        self._writer.start(profile="", library="rh8d-sdk controller.runlog")
-        schema = self._writer.register_schema("", "", b"")  # schemaless JSON
-        self._channels = {topic: self._writer.register_channel(topic, "json", schema)
+        self._writer = _McapFile(self._file, chunk_bytes, "", "rh8d-sdk controller.runlog")
+        schema = self._writer.schema("", "", b"")  # schemaless JSON
+        self._channels = {topic: self._writer.channel(topic, "json", schema)
                           for topic in (START, OBSERVATION, COMMAND, CYCLE)}
         self._sequence = 0
-        self._arrays = {name: _ArrayText() for name in _OBS_ARRAYS}
-        self._add(START, start_time_s, {"params": params.model_dump(mode="json"),
-                                        "state": _state_json(initial_state)})
+        self._pads, self._hand = _ArrayText(), _ArrayText()  # fresh forces every cycle
+        self._add(START, start_time_s, _ENCODER.encode(
+            {"params": params.model_dump(mode="json"),
+             "state": _state_json(initial_state)}).encode())
 
-    def _add(self, topic: str, time_s: float, payload: Mapping[str, Any] | str) -> None:
-        text = payload if isinstance(payload, str) else _ENCODER.encode(payload)
-        stamp = max(0, round(time_s * 1e9))
-        self._writer.add_message(self._channels[topic], stamp, text.encode(), stamp,
-                                 self._sequence)
+    def _add(self, topic: str, time_s: float, data: bytes) -> None:
+        self._writer.message(self._channels[topic], _stamp(time_s), data, self._sequence)
 
-    def _obs_text(self, o: Observation) -> str:
-        """The observation's JSON object, as ``json`` would write it, arrays from cache."""
-        arrays = "".join(f'"{name}":{self._arrays[name](getattr(o, name))},'
-                         for name in _OBS_ARRAYS)
-        rest = _ENCODER.encode({"dt_s": _enc(o.dt_s), "request": o.request.value,
-                                "grasp_type": None if o.grasp_type is None
-                                else o.grasp_type.value})
-        return "{" + arrays + rest[1:]
+    def _obs_bytes(self, o: Observation) -> bytes:
+        """The observation's JSON object, arrays from cache."""
+        rest = _json({"dt_s": _enc(o.dt_s), "request": o.request.value,
+                      "grasp_type": None if o.grasp_type is None else o.grasp_type.value})
+        return b'{"normal_n":%b,"tangential_n":%b,"pad_rotations":%b,"hand_orientation":%b,%b' % (
+            _array_json(o.normal_n), _array_json(o.tangential_n), self._pads(o.pad_rotations),
+            self._hand(o.hand_orientation), rest[1:])
 
     def write(self, time_s: float, obs: Observation, cmd: Command,
               sent: Mapping[str, float] | None = None, latency_s: float = math.nan) -> None:
         """Log one cycle at host time ``time_s``: the law's input and output, what was sent."""
+        if not math.isfinite(time_s):
+            raise ValueError(f"a cycle's time must be finite, got {time_s!r}")
+        values: dict[str, float | str | None] = {} if sent is None else dict(sent)
+        if math.inf in values.values() or -math.inf in values.values():
+            values = {k: _enc(v) for k, v in values.items()}  # type: ignore[arg-type]
         self._sequence += 1
-        self._add(OBSERVATION, time_s, self._obs_text(obs))
-        self._add(COMMAND, time_s, _cmd_json(cmd))
-        self._add(CYCLE, time_s, {"time_s": time_s, "latency_s": _enc(latency_s),
-                                  "sent": {k: _enc(v) for k, v in (sent or {}).items()}})
+        stamp, message, channels = _stamp(time_s), self._writer.message, self._channels
+        message(channels[OBSERVATION], stamp, self._obs_bytes(obs), self._sequence)
+        message(channels[COMMAND], stamp, _cmd_bytes(cmd), self._sequence)
+        message(channels[CYCLE], stamp, _json({"time_s": time_s, "latency_s": _enc(latency_s),
+                                              "sent": values}), self._sequence)
 
     def close(self) -> None:
         if not self._file.closed:
-            self._writer.finish()  # type: ignore[no-untyped-call]
+            self._writer.finish()
             self._file.close()
 
     def __enter__(self) -> RunLogWriter:

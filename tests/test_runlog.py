@@ -4,13 +4,14 @@
 from __future__ import annotations
 
 import io
+import json
 import math
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from mcap.records import Chunk
 from mcap.stream_reader import StreamReader
@@ -21,12 +22,22 @@ from controller import (
     ControllerParams,
     ControllerState,
     GraspType,
+    Hold,
     Mode,
     Observation,
     Request,
     step,
 )
-from controller.runlog import Run, RunLogError, RunLogWriter, read_run, replay, same_commands
+from controller.runlog import (
+    Run,
+    RunLogError,
+    RunLogWriter,
+    _McapFile,
+    _scan,
+    read_run,
+    replay,
+    same_commands,
+)
 
 PARAMS = ControllerParams(support_debounce=2, k_grasp_m_per_n=0.01)
 odd_values = st.sampled_from([math.nan, math.inf, -math.inf, -0.0, 5e-324, 1e300])
@@ -213,3 +224,121 @@ def test_a_damaged_chunk_is_detected_not_misread(
 def read_run_bytes(tmp_path: Path, data: bytes) -> Run:
     (tmp_path / "x.mcap").write_bytes(data)
     return read_run(tmp_path / "x.mcap")
+
+
+# The writer's JSON must hold exactly what ``json`` would write: every value, to the bit.
+
+
+def _json_value(x: object) -> object:
+    """A value as the log stores it: NaN as null, infinities as strings, the rest as is."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
+    if isinstance(x, list | tuple):
+        return [_json_value(v) for v in x]
+    return x
+
+
+def _dumps(x: object) -> bytes:
+    return json.dumps(x, allow_nan=False, separators=(",", ":")).encode()
+
+
+def _exactly(x: object) -> object:
+    """Parsed JSON with every number tagged by its type and bits (-0.0 is not 0.0, 1 not 1.0),
+    keys in their order."""
+    if isinstance(x, bool) or x is None or isinstance(x, str):
+        return x
+    if isinstance(x, float):
+        return ("float", x.hex())
+    if isinstance(x, int):
+        return ("int", x)
+    if isinstance(x, list):
+        return [_exactly(v) for v in x]
+    assert isinstance(x, dict)
+    return [(k, _exactly(v)) for k, v in x.items()]
+
+
+def _strict(data: bytes) -> object:
+    """The JSON document ``data`` holds; standard JSON only (no NaN or Infinity tokens)."""
+    def refuse(token: str) -> object:
+        raise AssertionError(f"{token} is not standard JSON")
+    return _exactly(json.loads(data, parse_constant=refuse))
+
+
+def _reference(obs: Observation, cmd: Command, sent: dict[str, object], time_s: float,
+               latency_s: float) -> list[bytes]:
+    """The three messages of a cycle, each one ``json.dumps`` of the documented object."""
+    observation = {name: _json_value(getattr(obs, name).tolist()) for name in
+                   ("normal_n", "tangential_n", "pad_rotations", "hand_orientation")}
+    observation |= {"dt_s": _json_value(obs.dt_s), "request": obs.request.value,
+                    "grasp_type": None if obs.grasp_type is None else obs.grasp_type.value}
+    command = {name: _json_value(getattr(cmd, name)) for name in
+               ("grasp_size_m", "normal_hat_n", "tangential_hat_n", "f_min_n", "f_max_n",
+                "angle_to_gravity_rad")}
+    command |= {"grasp_type": cmd.grasp_type.value, "mode": cmd.mode.value,
+                "hold": None if cmd.hold is None else cmd.hold.value,
+                "net_force_world_n": _json_value(cmd.net_force_world_n),
+                "support_count": cmd.support_count, "support_armed": cmd.support_armed}
+    cycle = {"time_s": time_s, "latency_s": _json_value(latency_s),
+             "sent": {k: _json_value(v) for k, v in sent.items()}}
+    return [_dumps(observation), _dumps(command), _dumps(cycle)]
+
+
+numbers = st.one_of(readings, st.floats(), st.integers(-3, 3),
+                    st.floats(-1.0, 1.0).map(np.float64))
+
+
+@st.composite
+def commands(draw: st.DrawFn) -> Command:
+    """Commands with any values a caller may hand the writer: odd floats, ints, numpy floats."""
+    values = draw(st.lists(numbers, min_size=9, max_size=9))
+    return Command(*values[:1], draw(st.sampled_from(list(GraspType))),
+                   draw(st.sampled_from(list(Mode))),
+                   draw(st.one_of(st.none(), st.sampled_from(list(Hold)))), *values[1:5],
+                   (values[5], values[6], values[7]), values[8],
+                   draw(st.integers(0, 10**6) | st.booleans()), draw(st.booleans()))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(cycles(), commands(),
+                          st.dictionaries(st.sampled_from(["thumb_flexion", "index_flexion",
+                                                           "wrist_rotation"]), numbers),
+                          st.floats(0.0, 1e6), numbers),
+                min_size=1, max_size=6))
+def test_every_message_holds_exactly_what_json_would_write(
+    run: list[tuple[Observation, Command, dict[str, object], float, float]],
+) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "run.mcap"
+        with RunLogWriter(path, PARAMS, ControllerState.initial(PARAMS)) as log:
+            for obs, cmd, sent, time_s, latency_s in run:
+                log.write(time_s, obs, cmd, sent, latency_s)  # type: ignore[arg-type]
+        messages, truncated = _scan(path)
+    assert not truncated
+    got = [_strict(data) for topic, data, _ in messages if topic != "/controller/start"]
+    want = [_strict(text) for cycle in run for text in _reference(*cycle)]
+    assert got == want
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 3000),
+       st.lists(st.tuples(st.integers(1, 4), st.integers(0, 2**40), st.binary(max_size=300),
+                          st.integers(0, 2**32 - 1)), max_size=60))
+@example(147 + 31 + 10, [(1, 5, b"x" * 10, 0), (2, 3, b"y", 1)])  # a chunk of exactly its size
+def test_the_log_file_is_what_the_mcap_writer_writes(
+    chunk_size: int, messages: list[tuple[int, int, bytes, int]]
+) -> None:
+    """The writer's own message path gives mcap.Writer's file, byte for byte (any chunk
+    size, channel order, times out of order, empty and large messages)."""
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    mine = _McapFile(ours, chunk_size, "", "lib")
+    writer = Writer(theirs, chunk_size=chunk_size)
+    writer.start(profile="", library="lib")
+    assert mine.schema("", "", b"") == writer.register_schema("", "", b"") == 1
+    for topic in ("/a", "/b", "/c", "/d"):
+        assert mine.channel(topic, "json", 1) == writer.register_channel(topic, "json", 1)
+    for channel, time, data, sequence in messages:
+        mine.message(channel, time, data, sequence)
+        writer.add_message(channel, time, data, time, sequence)
+    mine.finish()
+    writer.finish()  # type: ignore[no-untyped-call]
+    assert ours.getvalue() == theirs.getvalue()
