@@ -28,6 +28,7 @@ nav:
       - controller: guide/controller.md
       - virtual hand (handsim): guide/virtual.md
       - experiments: guide/experiments.md
+      - sweeps: guide/sweep.md
   - Hardware and tuning:
       - Hardware facts: HARDWARE.md
       - Physics settings: PHYSICS.md

@@ -323,7 +323,9 @@ def step(state: ControllerState, obs: Observation,
     if mode is _GRASP:
         if not armed:
             count = 0
-            carrying = load_n >= params.carry_min_n and angle < params.support_angle_rad
+            carry_angle = params.support_angle_rad if params.carry_angle_rad is None \
+                else params.carry_angle_rad
+            carrying = load_n >= params.carry_min_n and angle < carry_angle
             carried = carried + 1 if carrying else 0
             armed = carried >= params.carry_frames
         elif strong and angle > params.support_angle_rad:
@@ -367,8 +369,9 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
     boost, ref, ready = state.gain_boost, state.slip_ref_n, state.ready_count
     dt = obs.dt_s
     if mode is _GRASP and params.slip_gain_max is not None:
-        carrying = (math.hypot(*net) >= params.carry_min_n
-                    and angle < params.support_angle_rad)
+        carry_angle = params.support_angle_rad if params.carry_angle_rad is None \
+            else params.carry_angle_rad
+        carrying = math.hypot(*net) >= params.carry_min_n and angle < carry_angle
         if carrying and touching_all and fn_hat < ref * (1.0 - params.slip_drop_ratio):
             # Incipient slip: the squeeze fell while the grasp did not open. Raise the margin,
             # and to at least slip_safety over the friction the pads showed as it began.
@@ -380,7 +383,9 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
         else:
             ref = max(ref, fn_hat)
     floor_load = ft_hat
-    if params.load_rate_s > 0.0 and dt > 0.0 and ft_hat > state.tangential_hat_n:
+    if params.load_rate_s > 0.0 and armed and dt > 0.0 and ft_hat > state.tangential_hat_n:
+        # Only once carried: closing on an object on the table, the load's rises are the
+        # fingers' own pushes, and answering them early makes the grasp limit-cycle.
         floor_load += params.load_rate_s * (ft_hat - state.tangential_hat_n) / dt
     f_min = params.gain * boost * floor_load + params.force_offset_n
     f_max = f_min + params.band_n + params.band_ratio * f_min
@@ -393,7 +398,7 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
     closing_limit = params.max_step_m
     if mode is _GRASP:
         error = band_error(fn_hat, f_min, f_max)
-        if params.close_until_all_touch and not touching_all:
+        if params.close_until_all_touch and not touching_all and highest < params.touch_max_n:
             error = max(error, params.contact_n - lowest)
         if cap is not None and highest >= cap:
             error = min(error, cap - highest)  # no closing at the limit; open past it

@@ -99,6 +99,16 @@ class ControllerParams(BaseModel):
         default=False,
         description="in GRASP, keep closing until every active finger touches (the mean "
         "reaching the band is not enough: one finger pressing alone pushes the object away)")
+    touch_max_n: float = Field(
+        default=1.0, gt=0.0,
+        description="close_until_all_touch closes for a finger that does not touch only "
+        "while no active finger presses harder than this, N (a finger that cannot reach "
+        "the object must not make the others squeeze until a servo trips)")
+    carry_angle_rad: float | None = Field(
+        default=None, gt=0.0, lt=math.pi,
+        description="the load counts as carried (arming support detection) only within this "
+        "angle of gravity, rad (None: support_angle_rad, the law as before); a sideways "
+        "push on an object still on the table is not carrying it")
     approach_step_m: float | None = Field(
         default=None, gt=0.0,
         description="largest closing step while no active finger touches, m (None: "
@@ -150,7 +160,7 @@ class ControllerParams(BaseModel):
                 or self.approach_step_m is not None
                 or self.contact_step_m is not None or self.max_force_rate_n_per_s is not None
                 or self.max_normal_n is not None or self.slip_gain_max is not None
-                or self.load_rate_s > 0.0)
+                or self.load_rate_s > 0.0 or self.carry_angle_rad is not None)
 
     @model_validator(mode="after")
     def _check_relations(self) -> ControllerParams:

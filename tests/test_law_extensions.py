@@ -157,7 +157,7 @@ def test_the_grasp_closes_until_every_active_finger_touches(
     params = PARAMS.model_copy(update={"close_until_all_touch": True})
     active = ACTIVE_FINGERS[grasp_type]
     normal = np.zeros(5)
-    normal[active[-1]] = data.draw(st.floats(0.2, 3.0))  # the last finger alone presses
+    normal[active[-1]] = data.draw(st.floats(0.2, 0.95))  # the last finger alone presses
     obs = Observation(normal, np.zeros((5, 3)), np.stack([np.eye(3)] * 5), UP, 0.02)
     state = ControllerState(Mode.GRASP, grasp_type, size, float(np.mean(normal[list(active)])))
     new, _ = step(state, obs, params)
@@ -165,6 +165,10 @@ def test_the_grasp_closes_until_every_active_finger_touches(
     assert new.ready_count == 0
     plain, _ = step(state, obs, PARAMS)
     assert plain.grasp_size_m >= new.grasp_size_m
+    normal[active[-1]] = 1.5  # past touch_max_n: no squeezing harder for the others
+    pressed = Observation(normal, np.zeros((5, 3)), np.stack([np.eye(3)] * 5), UP, 0.02)
+    alone, _ = step(state, pressed, params)
+    assert alone.grasp_size_m == step(state, pressed, PARAMS)[0].grasp_size_m
 
 
 def test_ready_to_lift_counts_only_steady_frames_with_every_finger_touching() -> None:

@@ -139,6 +139,8 @@ def test_every_default_is_pinned_as_a_literal() -> None:
         "contact_n": 0.05,
         "close_until_all_touch": False,
         "hold_on_outside_push": False,
+        "touch_max_n": 1.0,
+        "carry_angle_rad": None,
         "approach_step_m": None,
         "contact_step_m": None,
         "max_force_rate_n_per_s": None,
