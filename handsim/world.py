@@ -298,8 +298,13 @@ class World:
         """``n`` single steps, each after the person's force (with a ``hold``) and every
         ramp's next row are written; the ramps that run out are dropped."""
         m, d, step = self.model, self.data, mujoco.mj_step
-        writes = [(view, rows[r.done:r.done + n]) for r in ramps for view, rows in r.columns]
-        if hold is None and all(len(rows) == n for _, rows in writes):
+        # Rows that only repeat what the view holds now write nothing (a held flange).
+        writes = [(view, rows) for r in ramps for view, all_rows in r.columns
+                  if (rows := all_rows[r.done:r.done + n]).tobytes()
+                  != view.tobytes() * len(rows)]
+        if hold is None and not writes:
+            step(m, d, nstep=n)
+        elif hold is None and all(len(rows) == n for _, rows in writes):
             for i in range(n):  # the common case: every ramp has a row for every step
                 for view, rows in writes:
                     view[:] = rows[i]

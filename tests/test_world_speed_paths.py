@@ -152,6 +152,9 @@ commands = st.one_of(
               ramps),
     st.tuples(st.just("flange"), st.lists(st.floats(-0.01, 0.01), min_size=3, max_size=3),
               st.floats(-0.3, 0.3), ramps),
+    # The same pose again (a held arm: rows that repeat what the flange holds), or one a
+    # hair away (the first rows round to where it is, the last ones do not).
+    st.tuples(st.just("flange again"), st.booleans(), ramps),
     st.tuples(st.just("hold"), st.floats(-0.01, 0.02), st.floats(0.5, 10.0)),
     st.tuples(st.just("push"), st.floats(-5.0, 5.0)),
     st.tuples(st.just("let_go")),
@@ -169,6 +172,10 @@ def _apply(world: World, command: tuple[Any, ...], single_steps: bool) -> None:
         turn = np.zeros(4)
         mujoco.mju_mulQuat(turn, quat_from_rpy((0.0, 0.0, command[2])), here.quat)
         world.set_flange_pose(here.pos + np.array(command[1]), turn, ramp_s=command[3])
+    elif kind == "flange again":
+        here = world.flange_target()
+        pos = np.nextafter(here.pos, np.inf) if command[1] else here.pos
+        world.set_flange_pose(pos, here.quat, ramp_s=command[2])
     elif kind == "hold":
         world.person_hold(world.object_pose().pos + np.array([0.0, 0.0, command[1]]),
                           max_force_n=command[2])
