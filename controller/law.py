@@ -378,7 +378,7 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
             shown = ft_hat / fn_hat if fn_hat > 0.0 else math.inf
             needed = params.slip_safety / shown / params.gain if shown > 0.0 else 1.0
             boost = min(max(boost * (1.0 + params.slip_gain_step), needed),
-                        params.slip_gain_max / params.gain)
+                        max(params.slip_gain_max / params.gain, 1.0))
             ref = fn_hat
         else:
             ref = max(ref, fn_hat)

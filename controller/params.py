@@ -91,12 +91,13 @@ class ControllerParams(BaseModel):
         description="a reading beyond this magnitude is corrupt and holds the grasp, N")
     gravity_world: tuple[float, float, float] = Field(
         default=(0.0, 0.0, -1.0), description="direction of gravity, world frame, any length")
-    # Extensions beyond the paper (docs/CONTROL_LAW.md): each is off at its default.
+    # Extensions beyond the paper (docs/CONTROL_LAW.md), on by default since they held more
+    # of the sweep (docs/TUNING.md); EXTENSIONS_OFF turns them off, paper() is the paper's law.
     contact_n: float = Field(
         default=0.05, gt=0.0,
         description="normal force at which an active finger counts as touching, N")
     close_until_all_touch: bool = Field(
-        default=False,
+        default=True,
         description="in GRASP, keep closing until every active finger touches (the mean "
         "reaching the band is not enough: one finger pressing alone pushes the object away)")
     touch_max_n: float = Field(
@@ -105,23 +106,23 @@ class ControllerParams(BaseModel):
         "while no active finger presses harder than this, N (a finger that cannot reach "
         "the object must not make the others squeeze until a servo trips)")
     carry_angle_rad: float | None = Field(
-        default=None, gt=0.0, lt=math.pi,
+        default=math.pi / 4, gt=0.0, lt=math.pi,
         description="the load counts as carried (arming support detection) only within this "
         "angle of gravity, rad (None: support_angle_rad, the law as before); a sideways "
         "push on an object still on the table is not carrying it")
     approach_step_m: float | None = Field(
-        default=None, gt=0.0,
+        default=0.002, gt=0.0,
         description="largest closing step while no active finger touches, m (None: "
         "max_step_m)")
     contact_step_m: float | None = Field(
-        default=None, gt=0.0,
+        default=0.0005, gt=0.0,
         description="largest closing step once a finger touches, m (None: max_step_m)")
     max_force_rate_n_per_s: float | None = Field(
-        default=None, gt=0.0,
+        default=10.0, gt=0.0,
         description="no closing step in a frame where the mean normal force rose faster "
         "than this, N/s (None: no limit): the closing never overshoots at first contact")
     hold_on_outside_push: bool = Field(
-        default=False,
+        default=True,
         description="in GRASP, no closing while a support pushes (its frames counted towards "
         "a release) or while a pad is pushed from outside (a normal force below -contact_n: "
         "the finger's back on the table): neither is load to squeeze for")
@@ -130,9 +131,10 @@ class ControllerParams(BaseModel):
         description="the normal force no active finger may exceed, N (None: no limit): "
         "above it the grasp opens, and the band is capped below it (fragile objects)")
     slip_gain_max: float | None = Field(
-        default=None, gt=0.0,
-        description="the margin G may rise on incipient slip up to this, dimensionless "
-        "(None: G stays fixed, the paper's law); it never falls below gain in a grasp")
+        default=4.0, gt=0.0,
+        description="the margin G may rise on incipient slip up to this (or gain, if that is "
+        "higher), dimensionless (None: G stays fixed, the paper's law); it never falls below "
+        "gain in a grasp")
     slip_drop_ratio: float = Field(
         default=0.15, gt=0.0, lt=1.0,
         description="a fall of the mean normal force by this fraction of its reference, "
@@ -145,13 +147,20 @@ class ControllerParams(BaseModel):
         description="on a slip the margin is also at least this over the friction the "
         "pads showed when it began (tangential over normal load), dimensionless")
     load_rate_s: float = Field(
-        default=0.0, ge=0.0,
+        default=0.05, ge=0.0,
         description="the band's floor also counts this many seconds of the tangential "
         "load's present rise, s (0: off): a sudden load is answered before it is filtered")
     ready_frames: int = Field(
         default=10, ge=1,
         description="consecutive frames every active finger must touch with the mean in "
         "the band before the grasp reports itself ready to lift, count")
+
+    @classmethod
+    def paper(cls) -> ControllerParams:
+        """The paper's law exactly: its G, f_offset, a_t and a_n, the pads' shear as the load,
+        a fixed band, and none of the extensions (the sweep's ``paper`` baseline)."""
+        return cls.model_validate({**EXTENSIONS_OFF, "force_model": "pad_shear",
+                                   "band_ratio": 0.0})
 
     @property
     def extended(self) -> bool:
@@ -170,9 +179,6 @@ class ControllerParams(BaseModel):
                 raise ValueError(f"size_limits_m must satisfy 0 < min < max, got {low}, {high}")
         if math.hypot(*self.gravity_world) == 0.0:
             raise ValueError("gravity_world must not be the zero vector")
-        if self.slip_gain_max is not None and self.slip_gain_max < self.gain:
-            raise ValueError(f"slip_gain_max ({self.slip_gain_max}) must be at least gain "
-                             f"({self.gain}): the margin never falls below the paper's G")
         return self
 
     def band(self, tangential_n: float) -> tuple[float, float]:
@@ -208,3 +214,11 @@ class ControllerParams(BaseModel):
     def save(self, path: str | Path) -> None:
         """Write every field to a JSON file that :meth:`load` reads back unchanged."""
         Path(path).write_text(self.model_dump_json(indent=2) + "\n")
+
+
+#: The settings that turn every extension beyond the paper off (the law of release 0.1).
+EXTENSIONS_OFF: dict[str, object] = {
+    "close_until_all_touch": False, "hold_on_outside_push": False, "carry_angle_rad": None,
+    "approach_step_m": None, "contact_step_m": None, "max_force_rate_n_per_s": None,
+    "max_normal_n": None, "slip_gain_max": None, "load_rate_s": 0.0,
+}

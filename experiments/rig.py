@@ -82,10 +82,9 @@ class GraspController(Protocol):
 class SynergyController:
     """The paper's controller: a :class:`GraspLoop` with the synergy decoder."""
 
-    name = "synergy"
-
-    def __init__(self, loop: GraspLoop) -> None:
+    def __init__(self, loop: GraspLoop, name: str = "synergy") -> None:
         self.loop = loop
+        self.name = name
         self._threaded = False
 
     def grasp(self, grasp_type: GraspType | str) -> None:
@@ -143,6 +142,18 @@ def synergy_factory(hand: object, sensors: FTS3, decoder: PostureDecoder, arm: o
 #: With the law's extensions on, the normal force a finger may press a catalog object with,
 #: as a fraction of the object's crush limit (the law's ``max_normal_n``).
 CRUSH_MARGIN = 0.7
+
+
+def paper_factory(hand: object, sensors: FTS3, decoder: PostureDecoder, arm: object,
+                  params: ControllerParams, log: Path | None,
+                  grasp_type: GraspType) -> GraspController:
+    """The paper's law exactly (:meth:`ControllerParams.paper`) on the same loop and decoder,
+    within the run's grasp-size limits: the sweep's ``paper`` baseline."""
+    paper = ControllerParams.paper().model_copy(update={"size_limits_m": params.size_limits_m})
+    loop = GraspLoop(hand, sensors, decoder, arm, params=paper, log=log,  # type: ignore[arg-type]
+                     frame_timeout_s=STALE_AFTER_S, initial_grasp_type=grasp_type,
+                     keep_history=log is not None)
+    return SynergyController(loop, name="paper")
 
 
 def params_for(base: ControllerParams, decoder: PostureDecoder,

@@ -35,7 +35,7 @@ from experiments.baselines import open_loop_factory, per_finger_factory
 from experiments.outcome import Outcome
 from experiments.pick_and_place import EXPERIMENT as PICK_AND_PLACE
 from experiments.placement import half_extents
-from experiments.rig import ControllerFactory, synergy_factory
+from experiments.rig import ControllerFactory, paper_factory, synergy_factory
 from experiments.runner import RunConfig, run_experiment
 from experiments.sweep_table import COLUMNS as COLUMNS
 from experiments.sweep_table import Journal, Key, Row, in_case_order, read_csv
@@ -50,7 +50,7 @@ FRICTIONS = (0.4, 0.8)
 #: Open-loop grasp sizes relative to the object's width, m: too tight and too loose.
 TIGHT_M = -0.015
 LOOSE_M = 0.002
-CONTROLLERS = ("synergy", "open_loop_tight", "open_loop_loose", "per_finger")
+CONTROLLERS = ("synergy", "paper", "open_loop_tight", "open_loop_loose", "per_finger")
 
 
 @dataclass(frozen=True)
@@ -81,6 +81,8 @@ def cases(names: Iterable[str] | None = None, frictions: Sequence[float] = FRICT
 def _factory(case: Case) -> ControllerFactory:
     if case.controller == "synergy":
         return synergy_factory
+    if case.controller == "paper":
+        return paper_factory
     if case.controller == "per_finger":
         return per_finger_factory
     width = 2.0 * float(half_extents(World(case.object))[0])

@@ -21,9 +21,12 @@ from controller import (
     Request,
     step,
 )
+from controller.params import EXTENSIONS_OFF
 
 # Every property runs with deadline=None: example timing varies on a shared CI machine.
-PARAMS = ControllerParams()
+# The law as docs/CONTROL_LAW.md's steps give it; its extensions, on by default, have their
+# own properties (tests/test_law_extensions.py).
+PARAMS = ControllerParams.model_validate(EXTENSIONS_OFF)
 LOW, HIGH = PARAMS.size_range_m
 GRAVITY = np.array([0.0, 0.0, -1.0])
 SHEAR = PARAMS.model_copy(update={"force_model": "pad_shear"})
@@ -465,7 +468,9 @@ def test_carrying_arms_support_detection_after_carry_frames(
 ) -> None:
     """A few drawn loads, cycled over the carry and the debounce (25 draws each would make
     hypothesis reject most examples in the pose strategy's filter)."""
-    state = state._replace(carried_count=0, support_count=0)
+    # Room to open: a release that reaches the largest size in its first steps ends OPEN.
+    state = state._replace(carried_count=0, support_count=0,
+                           grasp_size_m=min(state.grasp_size_m, HIGH - 0.01))
     armed = []
     for i in range(PARAMS.carry_frames):
         state, cmd = step(state, pulls[i % len(pulls)], PARAMS)
@@ -614,8 +619,9 @@ def test_zero_net_force_has_no_angle_and_neither_carries_nor_supports() -> None:
 
 
 def test_the_default_step_limit_and_staleness_in_numbers() -> None:
-    """Defaults written out: at most 1 mm of grasp size a step, frames 0.1 s apart at most."""
-    params = ControllerParams()
+    """Defaults written out: at most 1 mm of grasp size a step, frames 0.1 s apart at most
+    (the extensions off: their own steps are tests/test_law_extensions.py's)."""
+    params = PARAMS
     turns = [np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0],
                        [0.0, 0.0, 1.0]]) for a in (0.0, 2 * math.pi / 3, 4 * math.pi / 3)]
     pads = np.stack([*turns, np.eye(3), np.eye(3)])  # three pads 120 degrees apart

@@ -1,6 +1,7 @@
 """Hypothesis properties of the law's extensions beyond the paper (docs/CONTROL_LAW.md).
 
-Each extension is a :class:`ControllerParams` setting, off by default; these properties hold
+Each extension is a :class:`ControllerParams` setting (on by default; ``EXTENSIONS_OFF``
+turns them off); these properties hold
 for any drawn observation sequence: the paper's law is recovered bit for bit with the
 extensions neutral, slip raises the margin and never lowers it below G, the force-rate
 limit and ``max_normal_n`` are never crossed by a closing step, and the grasp keeps closing
@@ -26,8 +27,9 @@ from controller import (
     step,
 )
 from controller.law import Command
+from controller.params import EXTENSIONS_OFF
 
-PARAMS = ControllerParams()
+PARAMS = ControllerParams.model_validate(EXTENSIONS_OFF)  # the law without its extensions
 LOW, HIGH = PARAMS.size_range_m
 UP = np.eye(3)  # forearm up: gravity along the hand's -z
 
@@ -81,14 +83,14 @@ def test_neutral_extensions_are_the_paper_law_bit_for_bit(grasp_type: GraspType,
 
 
 @settings(deadline=None, max_examples=150)
-@given(grasp_types, sequences, st.floats(2.0, 6.0))
+@given(grasp_types, sequences, st.floats(0.5, 6.0))
 def test_slip_raises_the_margin_and_never_lowers_it_below_g(
     grasp_type: GraspType, obs: list[Observation], gain_max: float
 ) -> None:
     params = PARAMS.model_copy(update={"slip_gain_max": gain_max})
     boost = 1.0
     for _before, after, cmd in _run(params, _grasping(grasp_type), obs):
-        assert 1.0 <= after.gain_boost <= gain_max / params.gain + 1e-12
+        assert 1.0 <= after.gain_boost <= max(gain_max / params.gain, 1.0) + 1e-12
         assert after.gain_boost >= boost  # within one grasp the margin only rises
         boost = after.gain_boost
         if cmd.hold is None:  # the band's floor is at least the paper's
