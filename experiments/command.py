@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import experiments.doctor
 import experiments.report
@@ -78,6 +79,10 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--ray", metavar="ADDRESS",
                        help="run each run as a task on the Ray cluster at ADDRESS, or on a Ray "
                        "started here on 127.0.0.1 with 'local' (needs rh8d-sdk[cluster])")
+    sweep.add_argument("--report-only", metavar="DIR",
+                       help="run nothing: rebuild the success table, heatmap and failures "
+                       "(sweep_table.md, sweep_heatmap.png, sweep_failures.md) from "
+                       "DIR/sweep.csv, beside it")
     sweep.set_defaults(handler=_sweep)
     return parser
 
@@ -99,6 +104,8 @@ def _sweep(args: argparse.Namespace) -> int:
     # Physics and plotting load only for this command, Ray only for --ray.
     from experiments import sweep, sweep_pool, sweep_table
 
+    if args.report_only is not None:
+        return _sweep_report(args)
     bad = sorted(set(args.controllers or ()) - set(sweep.CONTROLLERS))
     if bad:
         raise UsageError(f"argument --controllers: unknown {', '.join(bad)} "
@@ -126,14 +133,57 @@ def _sweep(args: argparse.Namespace) -> int:
     except ray_failures as err:
         print(f"rh8d sweep: {one_line(err)}", file=sys.stderr)
         return 1
+    _print_sweep(rows, out)
+    print(out / "sweep.csv")
+    print(out / "sweep.png")
+    return 0
+
+
+#: The options that choose or run cases: nothing for --report-only to use.
+_RUN_OPTIONS = ("objects", "frictions", "controllers", "workers", "resume", "ray")
+
+
+def _sweep_report(args: argparse.Namespace) -> int:
+    """``rh8d sweep --report-only DIR``: the report of DIR/sweep.csv (or of the table DIR
+    names), written beside it and printed; nothing is run."""
+    from experiments import sweep_report, sweep_table
+
+    given = [f"--{name}" for name in _RUN_OPTIONS if getattr(args, name) not in (None, False)]
+    if given:
+        raise UsageError(f"argument --report-only: runs nothing, so {', '.join(given)} "
+                         "cannot apply")
+    where = Path(args.report_only)
+    path = where if where.is_file() else where / "sweep.csv"
+    if not path.is_file():
+        raise UsageError(f"argument --report-only: no sweep table at {path}")
+    try:
+        rows = sweep_table.read_csv(path)
+    except sweep_table.TableError as err:
+        raise UsageError(f"argument --report-only: {err}") from None
+    except UnicodeDecodeError:
+        raise UsageError(f"argument --report-only: {path} is not a sweep table (not "
+                         "UTF-8 text)") from None
+    if not rows:
+        raise UsageError(f"argument --report-only: {path} holds no complete row")
+    sweep_report.write_report(rows, path.parent)
+    _print_sweep(rows, path.parent)
+    return 0
+
+
+def _print_sweep(rows: list[dict[str, object]], out: Path) -> None:
+    """Each controller's figures, the success table, the count per cause of failure and the
+    paths of the report's files in ``out``."""
+    from experiments import sweep, sweep_report
+
     for name, figures in sweep.summarize(rows).items():
         print(f"{name:16s} held {figures['held_rate']:.0%}, success "
               f"{figures['success_rate']:.0%} of {figures['cases']:.0f}, "
               f"median slip {figures['slip_mm']:.1f} mm, "
               f"median peak force {figures['peak_normal_n']:.2f} N")
-    print(out / "sweep.csv")
-    print(out / "sweep.png")
-    return 0
+    print()
+    print(sweep_report.printed(rows))
+    for name in (sweep_report.TABLE, sweep_report.HEATMAP, sweep_report.FAILURES):
+        print(out / name)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -31,6 +31,7 @@ from typing import TextIO
 import numpy as np
 from matplotlib.figure import Figure
 
+from experiments import sweep_report
 from experiments.baselines import open_loop_factory, per_finger_factory
 from experiments.outcome import Outcome
 from experiments.pick_and_place import EXPERIMENT as PICK_AND_PLACE
@@ -201,7 +202,8 @@ class _Progress:
 
 def run_sweep(selected: Sequence[Case], out_dir: Path, stream: TextIO = sys.stderr,
               runner: Runner = in_process, resume: bool = False) -> list[Row]:
-    """Run the cases, write ``sweep.csv`` and ``sweep.png`` in ``out_dir``; the table's rows.
+    """Run the cases, write ``sweep.csv``, ``sweep.png`` and the report
+    (:mod:`experiments.sweep_report`) in ``out_dir``; the table's rows.
 
     Each row is appended to ``sweep.csv`` as its run ends; at the end the table is
     rewritten in case order and charted. With ``resume``, the cases already in an existing
@@ -224,6 +226,7 @@ def run_sweep(selected: Sequence[Case], out_dir: Path, stream: TextIO = sys.stde
     rows = in_case_order(rows, [case.key for case in selected])
     write_csv(rows, path)
     chart(rows, out_dir / "sweep.png")
+    sweep_report.write_report(rows, out_dir)
     return rows
 
 
