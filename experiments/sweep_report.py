@@ -142,7 +142,7 @@ def _median(values: Sequence[float]) -> float:
 
 @dataclass(frozen=True)
 class Tally:
-    """One controller's figures over its runs (or one object's runs of it)."""
+    """How many of some runs succeeded, of how many."""
 
     successes: int
     runs: int
