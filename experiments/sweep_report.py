@@ -160,9 +160,18 @@ def tally(rows: Sequence[Row]) -> Tally:
     return Tally(sum(_flag(row, "success") for row in rows), len(rows))
 
 
+def controller_order(rows: Sequence[Row]) -> list[str]:
+    """The rows' controllers, the sweep's in its order first, then any other as it comes."""
+    from experiments.sweep import CONTROLLERS  # the sweep imports this module
+
+    seen = _names(rows, "controller")
+    return [c for c in CONTROLLERS if c in seen] + [c for c in seen if c not in CONTROLLERS]
+
+
 def grid(rows: Sequence[Row]) -> tuple[list[str], list[str], list[list[Tally]]]:
-    """Objects (in the table's order), controllers, and each object's tally per controller."""
-    names, controllers = _names(rows, "object"), _names(rows, "controller")
+    """Objects (by name), controllers (:func:`controller_order`), and each object's tally per
+    controller."""
+    names, controllers = sorted(_names(rows, "object")), controller_order(rows)
     cells = [[tally([r for r in rows if r["object"] == name and r["controller"] == c])
               for c in controllers] for name in names]
     return names, controllers, cells

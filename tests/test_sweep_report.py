@@ -115,7 +115,7 @@ def test_table_counts_successes_per_object_and_controller(
     assert markdown.startswith("# Pick and place sweep, 12 runs")
     grid = {row[0]: dict(zip(cells(markdown)[0][1:], row[1:], strict=True))
             for row in cells(markdown)[1:]}
-    assert list(grid) == ["bottle", "paper_cup", "cotton_ball", "apple", "chips_can", "marker",
+    assert list(grid) == ["apple", "bottle", "chips_can", "cotton_ball", "marker", "paper_cup",
                           "**total**", "crushes", "servo trips", "other stops", "drops",
                           "early releases", "median peak normal force (N)"]
     assert grid["bottle"] == {"synergy": "2/2", "paper": "0/1"}
@@ -278,3 +278,11 @@ def test_report_only_refuses_bad_input_in_one_line(
     assert captured.out == ""
     assert line.startswith("rh8d sweep: error: argument --report-only: ") and says in line
     assert not (tmp_path / sweep_report.TABLE).exists()
+
+
+def test_columns_follow_the_sweep_and_rows_the_names_whatever_order_the_table_is_in() -> None:
+    rows = [row_of(outcome(name, controller, 0.5)) for name, controller in (
+        ("marker", "mine"), ("marker", "paper"), ("apple", "synergy"), ("bottle", "paper"))]
+    header, *body = cells(sweep_report.table_markdown(rows))
+    assert header == ["object", "synergy", "paper", "mine"]
+    assert [line[0] for line in body[:3]] == ["apple", "bottle", "marker"]
