@@ -58,14 +58,15 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("-o", "--output", metavar="OUT.png", help="default: RUN.png beside it")
     plot.set_defaults(handler=_plot)
     sweep = commands.add_parser(
-        "sweep", help="pick and place every catalog object with the controller and two "
-        "baselines on the virtual hand; CSV and PNG chart")
+        "sweep", help="pick and place every catalog object with the controller, the paper's "
+        "law and three baselines on the virtual hand; CSV, chart, table and failures")
     sweep.add_argument("--objects", nargs="+", metavar="NAME", choices=sorted(objects.CATALOG),
                        help="catalog objects (default: all)")
     sweep.add_argument("--frictions", nargs="+", type=real(above=0.0), metavar="MU",
                        help="friction values besides each object's own (default: 0.4 0.8)")
     sweep.add_argument("--controllers", nargs="+", metavar="NAME",
-                       help="synergy, open_loop_tight, open_loop_loose, per_finger (default: all)")
+                       help="synergy, paper, open_loop_tight, open_loop_loose, per_finger "
+                       "(default: all)")
     sweep.add_argument("--out", default="runs/sweep", metavar="DIR",
                        help="where sweep.csv and sweep.png go (default: runs/sweep)")
     sweep.add_argument("--workers", type=positive_int, metavar="N",
