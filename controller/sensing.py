@@ -15,6 +15,8 @@ Fingers are ordered thumb, index, middle, ring, little.
 
 from __future__ import annotations
 
+import math
+import struct
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol, runtime_checkable
 
@@ -48,10 +50,11 @@ class FingertipReading:
     sensor_time_s: float | None = None
 
     def __post_init__(self) -> None:
-        for name, shape, kind in (("normal_n", (N_FINGERS,), np.float64),
-                                  ("tangential_n", (N_FINGERS, 3), np.float64),
-                                  ("valid", (N_FINGERS,), np.bool_)):
-            array = np.asarray(getattr(self, name), dtype=kind)
+        for name, shape, kind in _FIELDS:
+            value = getattr(self, name)
+            if type(value) is np.ndarray and value.dtype == kind and value.shape == shape:
+                continue  # already what it must be (the usual case, cheap to tell)
+            array = np.asarray(value, dtype=kind)
             if array.shape != shape:
                 raise ValueError(f"{name} must have shape {shape}, got {array.shape}")
             object.__setattr__(self, name, array)
@@ -59,10 +62,24 @@ class FingertipReading:
     def usable(self) -> tuple[FloatArray, FloatArray]:
         """Normal and tangential forces with every invalid finger NaN, which the law's input
         policy holds on (:attr:`controller.law.Hold.MISSING`) and the baselines read as 0."""
-        if self.valid.all():
+        valid = self.valid.tolist()
+        if all(valid):
             return self.normal_n, self.tangential_n
-        return (np.where(self.valid, self.normal_n, np.nan),
-                np.where(self.valid[:, None], self.tangential_n, np.nan))
+        nan = math.nan  # np.where(valid, forces, nan), on the readings' 20 Python floats
+        normal = [n if v else nan for n, v in zip(self.normal_n.tolist(), valid, strict=True)]
+        tangential = self.tangential_n.ravel().tolist()
+        for i, v in enumerate(valid):
+            if not v:
+                tangential[3 * i : 3 * i + 3] = _NAN3
+        return (np.frombuffer(_NORMALS.pack(*normal)),
+                np.frombuffer(_TANGENTS.pack(*tangential)).reshape(N_FINGERS, 3))
+
+
+_FIELDS = (("normal_n", (N_FINGERS,), np.float64), ("tangential_n", (N_FINGERS, 3), np.float64),
+           ("valid", (N_FINGERS,), np.bool_))
+_NAN3 = (math.nan,) * 3
+_NORMALS = struct.Struct(f"{N_FINGERS}d")
+_TANGENTS = struct.Struct(f"{3 * N_FINGERS}d")
 
 
 class ReadingCounts(NamedTuple):
@@ -100,7 +117,8 @@ def reading_from_frame(frame: fts3.ForceFrame,
     """An FTS3 frame as a reading: :func:`fts3.decompose` with ``settings``, valid where the
     sensor sent every axis, the board's clock as the sensor's."""
     forces = fts3.decompose(frame, settings)
-    valid = np.asarray(~np.isnan(frame.forces_n).any(axis=1))  # NaN: an axis not sent
+    # Valid: no NaN (an axis not sent) in the row; x == x is false only for NaN.
+    valid = np.array([x == x and y == y and z == z for x, y, z in frame.forces_n.tolist()])
     return FingertipReading(forces.normal_n, forces.tangential_n, valid, frame.host_time_s,
                             frame.board_time_s)
 

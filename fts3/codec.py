@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import re
+import struct
 
 import numpy as np
 import numpy.typing as npt
@@ -44,6 +45,8 @@ _N_VALUES = N_SENSORS * 3
 _VALUE = rb"(-?\d+(?:\.\d+)?)?"
 _DATA_LINE = re.compile(rb"@,(?:(\d+),(\d+),)?" + rb",".join([_VALUE] * _N_VALUES) + rb",")
 _PRINTABLE = bytes(range(0x20, 0x7F)) + b"\t"
+#: Digits no bound of ``_bounded`` needs fewer of (any shorter number is tried as it is).
+_DIGITS = len(str(MAX_BOARD_SECONDS))
 
 
 def _printable(data: bytes) -> bool:
@@ -175,9 +178,12 @@ class FrameParser:
         if match is None:
             return Rejected(_diagnose(raw), raw)
         sec, ms, *fields = match.groups()
-        values = [math.nan if field is None else float(field) for field in fields]
-        limit = self._max_abs_mn
-        if any(abs(value) > limit for value in values):
+        if None in fields:  # an absent axis: NaN
+            present = [float(field) for field in fields if field is not None]
+            values = [math.nan if field is None else float(field) for field in fields]
+        else:
+            values = present = list(map(float, fields))
+        if present and max(map(abs, present)) > self._max_abs_mn:
             return Rejected(RejectReason.OUT_OF_RANGE, raw)
         board_time_s = None
         if sec is not None and ms is not None:
@@ -185,13 +191,18 @@ class FrameParser:
             if seconds is None or milliseconds is None:
                 return Rejected(RejectReason.OUT_OF_RANGE, raw)
             board_time_s = seconds + milliseconds / 1000.0
-        forces = np.array(values, dtype=np.float64).reshape(N_SENSORS, 3) / 1000.0
-        return ForceFrame(board_time_s, host_time_s, forces)
+        # Newtons: the division on Python floats is numpy's, one IEEE division each.
+        newtons = _FORCES.pack(*[value / 1000.0 for value in values])
+        return ForceFrame.owning(board_time_s, host_time_s,
+                                 np.frombuffer(newtons).reshape(N_SENSORS, 3))
+
+
+_FORCES = struct.Struct(f"{_N_VALUES}d")
 
 
 def _bounded(digits: bytes, limit: int) -> int | None:
     """The decimal ``digits`` as an int if at most ``limit``, else None (never a huge int)."""
-    if len(digits.lstrip(b"0")) > len(str(limit)):
+    if len(digits) > _DIGITS and len(digits.lstrip(b"0")) > len(str(limit)):
         return None
     value = int(digits)
     return value if value <= limit else None

@@ -20,6 +20,7 @@ SENSOR_NAMES: tuple[str, ...] = ("thumb", "index", "middle", "ring", "little")
 N_SENSORS = len(SENSOR_NAMES)
 
 FloatArray = npt.NDArray[np.float64]
+_FLOAT64 = np.dtype(np.float64)
 
 
 def _frozen_array(values: npt.ArrayLike, shape: tuple[int, ...]) -> FloatArray:
@@ -46,6 +47,22 @@ class ForceFrame:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "forces_n", _frozen_array(self.forces_n, (N_SENSORS, 3)))
+
+    @classmethod
+    def owning(cls, board_time_s: float | None, host_time_s: float,
+               forces_n: FloatArray) -> ForceFrame:
+        """A frame on an array the caller has just made and hands over: taken as it is (made
+        read-only, not copied); float64 of shape (5, 3), or ValueError."""
+        if type(forces_n) is not np.ndarray or forces_n.dtype != _FLOAT64 \
+                or forces_n.shape != (N_SENSORS, 3):
+            raise ValueError(f"forces_n must be a float64 array of shape ({N_SENSORS}, 3)")
+        if forces_n.flags.writeable:
+            forces_n.flags.writeable = False
+        frame = object.__new__(cls)
+        object.__setattr__(frame, "board_time_s", board_time_s)
+        object.__setattr__(frame, "host_time_s", host_time_s)
+        object.__setattr__(frame, "forces_n", forces_n)
+        return frame
 
     def age_s(self, now_s: float | None = None) -> float:
         """Seconds since the frame arrived (``now_s`` defaults to ``time.monotonic()``)."""
@@ -76,6 +93,20 @@ class FingertipForces:
     def __post_init__(self) -> None:
         object.__setattr__(self, "normal_n", _frozen_array(self.normal_n, (N_SENSORS,)))
         object.__setattr__(self, "tangential_n", _frozen_array(self.tangential_n, (N_SENSORS, 3)))
+
+    @classmethod
+    def owning(cls, normal_n: FloatArray, tangential_n: FloatArray) -> FingertipForces:
+        """Forces on arrays the caller has just made and hands over: taken as they are (made
+        read-only, not copied); float64 of shapes (5,) and (5, 3), or ValueError."""
+        forces = object.__new__(cls)
+        for name, array, shape in (("normal_n", normal_n, (N_SENSORS,)),
+                                   ("tangential_n", tangential_n, (N_SENSORS, 3))):
+            if type(array) is not np.ndarray or array.dtype != _FLOAT64 or array.shape != shape:
+                raise ValueError(f"{name} must be a float64 array of shape {shape}")
+            if array.flags.writeable:
+                array.flags.writeable = False
+            object.__setattr__(forces, name, array)
+        return forces
 
     @property
     def tangential_magnitude_n(self) -> FloatArray:

@@ -23,6 +23,8 @@ After :func:`decompose`, ``normal_n`` is compression positive whatever the conve
 
 from __future__ import annotations
 
+import math
+import struct
 from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -74,14 +76,36 @@ class SensorSettings(BaseModel):
         return cls.model_validate_json(Path(path).read_text(encoding="utf-8"))
 
 
+#: Column index and sign arrays (5, 3), and per sensor (column, sign) for pad x, y, z.
+Maps = tuple[npt.NDArray[np.intp], FloatArray,
+             tuple[tuple[int, float, int, float, int, float], ...]]
+
+
 @lru_cache(maxsize=32)
-def _maps(settings: SensorSettings) -> tuple[npt.NDArray[np.intp], FloatArray]:
-    """Column index and sign arrays (5, 3), read-only, cached as every frame needs them
-    (outside the model: a cached attribute would leak into its copies and ``==``)."""
+def _equal_maps(settings: SensorSettings) -> Maps:
     columns = np.array([s.columns() for s in settings.sensors], dtype=np.intp)
     signs = np.array([s.signs() for s in settings.sensors], dtype=np.float64)
     columns.flags.writeable = signs.flags.writeable = False
-    return columns, signs
+    per_sensor = tuple((c0, float(s0), c1, float(s1), c2, float(s2)) for (c0, c1, c2), (s0, s1, s2)
+                       in ((s.columns(), s.signs()) for s in settings.sensors))
+    return columns, signs, per_sensor
+
+
+_last_maps: tuple[SensorSettings, Maps] | None = None
+
+
+def _maps(settings: SensorSettings) -> Maps:
+    """Column index and sign arrays (5, 3), read-only, cached as every frame needs them
+    (outside the model: a cached attribute would leak into its copies and ``==``); the
+    last settings by identity, since hashing a model for the cache costs more than a
+    frame's arithmetic."""
+    global _last_maps
+    last = _last_maps
+    if last is not None and last[0] is settings:
+        return last[1]
+    maps = _equal_maps(settings)
+    _last_maps = (settings, maps)
+    return maps
 
 
 #: The defaults documented above.
@@ -104,7 +128,7 @@ def pad_from_sensor(
     frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FloatArray:
     """Forces on each pad in its pad frame, from sensor columns. Axes never mix NaNs."""
-    columns, signs = _maps(settings)
+    columns, signs, _ = _maps(settings)
     return np.asarray(signs * _forces(frame_or_forces)[_ROWS, columns], dtype=np.float64)
 
 
@@ -112,7 +136,7 @@ def sensor_from_pad(
     forces_pad_n: npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FloatArray:
     """The inverse: what the board reads for given pad-frame forces (for simulators)."""
-    columns, signs = _maps(settings)
+    columns, signs, _ = _maps(settings)
     raw = np.empty((N_SENSORS, 3))
     raw[_ROWS, columns] = signs * _forces(forces_pad_n)
     return raw
@@ -122,10 +146,22 @@ def decompose(
     frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FingertipForces:
     """Normal force (compression positive) and tangential vector (pad frame, x = 0) per pad."""
-    pad = pad_from_sensor(frame_or_forces, settings)  # a new array: reused as the tangent
-    normal = 0.0 - pad[:, 0]
-    pad[:, 0] = np.where(np.isnan(pad[:, 1]) & np.isnan(pad[:, 2]), np.nan, 0.0)
-    return FingertipForces(normal_n=normal, tangential_n=pad)
+    # pad_from_sensor's products, then 0.0 - x and the NaN test, on a frame's 15 Python
+    # floats: the same IEEE operations as numpy's on the arrays, at a third of the cost.
+    normal: list[float] = []
+    tangential: list[float] = []
+    nan = math.nan
+    for (c0, s0, c1, s1, c2, s2), row in zip(_maps(settings)[2],
+                                             _forces(frame_or_forces).tolist(), strict=True):
+        y, z = s1 * row[c1], s2 * row[c2]
+        normal.append(0.0 - s0 * row[c0])
+        tangential += (nan if y != y and z != z else 0.0, y, z)  # y != y: y is NaN
+    return FingertipForces.owning(np.frombuffer(_NORMALS.pack(*normal)),
+                                  np.frombuffer(_TANGENTS.pack(*tangential)).reshape(N_SENSORS, 3))
+
+
+_NORMALS = struct.Struct(f"{N_SENSORS}d")
+_TANGENTS = struct.Struct(f"{3 * N_SENSORS}d")
 
 
 def tare_offsets(frames: Sequence[ForceFrame]) -> FloatArray:

@@ -423,3 +423,25 @@ def test_frames_forces_and_commands_are_immutable() -> None:
     for target, field in [(frame, "host_time_s"), (parts, "normal_n"), (command, "args")]:
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(target, field, None)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.none() | st.integers(-10**7, 10**7) | st.decimals(-10**5, 10**5, places=3),
+                min_size=15, max_size=15),
+       st.floats(1.0, 100.0))
+def test_a_data_line_parses_to_its_numbers_or_is_out_of_range_by_the_rule(
+    fields: list[object], limit_n: float
+) -> None:
+    """Any field absent or a number of any size: NaN and the number / 1000 (to the bit), or
+    OUT_OF_RANGE exactly when one present field exceeds the limit."""
+    text = [("" if f is None else str(f)).encode() for f in fields]
+    line = b"@," + b",".join(text) + b",\n"
+    (event,) = FrameParser(max_abs_n=limit_n).feed(line)
+    values = [math.nan if f is None else float(t) for f, t in zip(fields, text, strict=True)]
+    if any(abs(v) > limit_n * 1000.0 for v in values):
+        assert isinstance(event, Rejected) and event.reason is RejectReason.OUT_OF_RANGE
+        return
+    assert isinstance(event, ForceFrame)
+    expected = np.array(values).reshape(5, 3) / 1000.0
+    assert event.forces_n.view(np.uint64).tolist() == expected.view(np.uint64).tolist()
+    assert not event.forces_n.flags.writeable

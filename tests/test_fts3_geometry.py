@@ -232,3 +232,53 @@ def test_a_tare_over_frames_that_never_saw_an_axis_is_zero_without_warnings() ->
 def test_a_tare_of_no_frames_says_what_it_needs() -> None:
     with pytest.raises(ValueError, match="a software tare needs at least one frame"):
         tare_offsets([])
+
+
+def _bits(a: np.ndarray) -> list[int]:
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64).ravel().tolist()
+
+
+def _numpy_decomposition(raw: np.ndarray, conv: SensorSettings) -> tuple[np.ndarray, np.ndarray]:
+    """The decomposition as whole-array numpy operations: what decompose must give, bit for
+    bit (its loop on Python floats is only faster)."""
+    pad = pad_from_sensor(raw, conv)
+    normal = 0.0 - pad[:, 0]
+    pad[:, 0] = np.where(np.isnan(pad[:, 1]) & np.isnan(pad[:, 2]), np.nan, 0.0)
+    return normal, pad
+
+
+odd = st.sampled_from([math.nan, -math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, 1e308])
+
+
+@settings(max_examples=300, deadline=None)
+@given(sensor_settings, hnp.arrays(np.float64, (5, 3), elements=st.floats(-50, 50) | odd))
+def test_decompose_is_the_numpy_decomposition_to_the_bit(
+    conv: SensorSettings, raw: np.ndarray
+) -> None:
+    normal, tangential = _numpy_decomposition(raw, conv)
+    for settings_object in (conv, conv.model_copy()):  # the one seen last, and an equal one
+        parts = decompose(ForceFrame(None, 0.0, raw), settings_object)
+        assert _bits(parts.normal_n) == _bits(normal)
+        assert _bits(parts.tangential_n) == _bits(tangential)
+        assert not parts.normal_n.flags.writeable and not parts.tangential_n.flags.writeable
+
+
+def test_settings_changed_between_frames_are_the_ones_used() -> None:
+    raw = np.arange(15.0).reshape(5, 3)
+    vendor = SensorSettings(sensors=(SensorConvention(normal_axis=2),) * 5)
+    for conv in (SensorSettings(), vendor, SensorSettings(), vendor):
+        normal, _ = _numpy_decomposition(raw, conv)
+        assert _bits(decompose(raw, conv).normal_n) == _bits(normal)
+
+
+def test_forces_taken_over_must_be_what_a_frame_holds() -> None:
+    with pytest.raises(ValueError, match="normal_n"):
+        FingertipForces.owning(np.zeros(4), np.zeros((5, 3)))
+    with pytest.raises(ValueError, match="tangential_n"):
+        FingertipForces.owning(np.zeros(5), np.zeros((5, 3), dtype=np.float32))
+    with pytest.raises(ValueError, match="forces_n"):
+        ForceFrame.owning(None, 0.0, np.zeros((3, 5)))
+    forces = np.zeros((5, 3))
+    frame = ForceFrame.owning(1.0, 2.0, forces)
+    assert frame.forces_n is forces and not forces.flags.writeable
+    assert (frame.board_time_s, frame.host_time_s) == (1.0, 2.0)

@@ -7,6 +7,7 @@ driving :class:`controller.GraspLoop` and the per-finger baseline on the virtual
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -293,3 +294,25 @@ def test_the_per_finger_baseline_takes_the_same_sensor(
         pressing = FingertipReading(np.full(5, 20.0), np.zeros((5, 3)), valid, 0.0)
         after = fresh._step(pressing)[index]
         assert (after > before) is flexes  # read: far above the band, opens; unread: flexes
+
+
+def _bits(a: np.ndarray) -> list[int]:
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64).ravel().tolist()
+
+
+odd = st.sampled_from([math.nan, -math.nan, math.inf, -math.inf, -0.0, 5e-324])
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float64, (5, 3), elements=st.floats(-30.0, 30.0) | odd),
+       sensor_settings)
+def test_a_reading_is_the_numpy_rule_to_the_bit(
+        forces: np.ndarray, conventions: fts3.SensorSettings) -> None:
+    """Valid and usable forces as whole-array numpy operations compute them."""
+    frame = fts3.ForceFrame(1.0, 2.0, forces)
+    reading = reading_from_frame(frame, conventions)
+    valid = ~np.isnan(frame.forces_n).any(axis=1)
+    assert reading.valid.dtype == np.bool_ and reading.valid.tolist() == valid.tolist()
+    fn, ft = reading.usable()
+    assert _bits(fn) == _bits(np.where(valid, reading.normal_n, np.nan))
+    assert _bits(ft) == _bits(np.where(valid[:, None], reading.tangential_n, np.nan))
