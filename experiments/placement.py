@@ -21,7 +21,29 @@ not twist the object about the grasp axis). In a tripod the hand is then moved a
 the grasp axis until the open thumb's nearest link is ``THUMB_GAP_M`` off the object's
 side: the thumb hardly moves as the grasp closes, and a thumb placed on the side scrapes
 it on the approach. The open hand approaches from ``APPROACH_M`` back along the palm's
-normal.
+normal. A rotation whose open hand would reach into the object is not used.
+
+A sphere is grasped at or under its equator: pads above it press it down and out of the
+grasp (friction holds that only while the contact's angle above the equator has a tangent
+under the friction coefficient), and pads under it carry part of its weight with the
+squeeze. The pads' centroid goes ``SPHERE_BELOW_EQUATOR_M`` under the equator where the
+closing fingers still meet the sphere with their pads first, else at the equator (a big
+sphere meets the tripod's medial phalanges first lower down: they carry no sensor). On the
+table a pad that touches a sphere alone rolls it away, so every active pad meets it at
+about one grasp size: a tripod's thumb is set ``SPHERE_THUMB_GAP_M`` off it at the width's
+posture, where the thumb has stopped moving (the fingers roll the sphere onto it), rather
+than at the open one; a pinch's thumb and index are moved along the grasp axis until they
+reach it at the same size. The hand opens ``SPHERE_PREGRASP_MARGIN_M`` beyond the diameter,
+so that the thumb passes the sphere's widest part on the way down.
+
+A thin cylinder (radius up to ``THIN_RADIUS_M``: a marker, a pen) is held between the thumb
+and index alone: at the sizes that fit it the lateral tripod's middle curls in behind the
+pair, short of it. The pair is centred on its axis and moved along the grasp axis until
+both reach it at the same size (a tall thin object that one pad touches first tips over).
+Their pads meet it with their rims, on opposite sides, so that the contact normals are
+opposed; laid flat against it they would form a V (their normals are 55-65 degrees from
+opposed) that squeezes the cylinder out unless the friction coefficient exceeds the
+tangent of half that angle, about 0.6.
 """
 
 from __future__ import annotations
@@ -31,8 +53,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from handsim.physics import PhysicsWorld
-from handsim.rotations import FloatArray, quat_from_matrix
-from rh8d.description import FINGERS
+from handsim.rotations import FloatArray, matrix_from_quat, quat_from_matrix
+from rh8d.description import FINGERS, PAD_DIAMETER, PAD_THICKNESS
 from synergy import PostureDecoder
 
 #: World-from-base rotation of a top grasp: fingers along world +x, palm facing down.
@@ -56,12 +78,30 @@ APPROACH_M = 0.08
 RING_CLEARANCE_M = 0.002
 #: Least clearance of every finger off the table in a side grasp, open or closed, m.
 TABLE_CLEARANCE_M = 0.005
+#: Depth of the pads' centroid under a sphere's equator where the pads meet it first, m
+#: (the thumb's contact then lies well under the equator and the fingers' near it: their
+#: squeeze carries part of the weight).
+SPHERE_BELOW_EQUATOR_M = 0.004
+#: How far a finger's pad may be from a sphere when the finger first reaches it, m.
+PAD_TOUCH_M = 0.0003
+#: A sphere's open hand: the pads' opening beyond its diameter, m.
+SPHERE_PREGRASP_MARGIN_M = 0.05
+#: A tripod thumb's clearance off a sphere at the width's posture, m (the fingers roll the
+#: sphere onto it).
+SPHERE_THUMB_GAP_M = 0.002
+#: The largest radius of a thin cylinder (held between thumb and index alone), m.
+THIN_RADIUS_M = 0.015
+#: Least clearance of every finger of the open hand off the object, m.
+OPEN_CLEARANCE_M = 0.0
 #: World-from-base rotations to try per grasp type, in order of preference.
 GRASP_ROTATIONS: dict[str, tuple[FloatArray, ...]] = {
     "tripod": (SIDE_GRASP, TOP_GRASP),
     "lateral_tripod": (SIDE_GRASP, TOP_GRASP),
     "pinch": (TOP_GRASP,),
 }
+#: The fingers that close on a sphere, whose pads must meet it first.
+_CLOSING = {"tripod": ("index", "middle"), "lateral_tripod": ("index", "middle"),
+            "pinch": ("thumb", "index")}
 #: Pads whose centroid is put on the object's axis (0 thumb, 1 index, 2 middle).
 _CENTRED_PADS = {"tripod": (0, 0, 1, 2), "lateral_tripod": (0, 0, 1, 2), "pinch": (0, 1)}
 
@@ -93,9 +133,10 @@ def posture(decoder: PostureDecoder, grasp_type: str, size_m: float) -> FloatArr
 
 def place(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str,
           below_top_m: float = BELOW_TOP_M) -> GraspPlacement:
-    """The grasp of ``world``'s object where it stands, ``below_top_m`` under its top: the
-    first of the grasp type's rotations that keeps ring and little clear of the object and
-    every finger clear of the table."""
+    """The grasp of ``world``'s object where it stands, ``below_top_m`` under its top (a
+    sphere's: at least down to its equator): the first of the grasp type's rotations whose
+    open hand clears the object, that keeps ring and little clear of it and every finger
+    clear of the table."""
     if grasp_type not in GRASP_ROTATIONS:
         raise ValueError(f"unknown grasp type {grasp_type!r}; expected one of "
                          f"{sorted(GRASP_ROTATIONS)}")
@@ -110,10 +151,14 @@ def place(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str,
 
 def _clear(world: PhysicsWorld, placement: GraspPlacement, open_hand: FloatArray,
            contact: FloatArray) -> bool:
-    """Whether ring and little stay off the object at contact, and every finger off the
-    table both open and at contact (an upright finger row reaches low beside a short
-    object; a finger pressed on the table trips its servo's overload cut-off)."""
+    """Whether the open hand clears the object, ring and little stay off it at contact,
+    and every finger off the table both open and at contact (an upright finger row reaches
+    low beside a short object; a finger pressed on the table trips its servo's overload
+    cut-off)."""
     pose = (placement.flange_pos, placement.flange_quat)
+    if min(world.finger_clearance(open_hand, *pose, finger)
+           for finger in FINGERS) < OPEN_CLEARANCE_M:
+        return False
     if min(world.finger_clearance(contact, *pose, finger)
            for finger in ("ring", "little")) < RING_CLEARANCE_M:
         return False
@@ -123,7 +168,62 @@ def _clear(world: PhysicsWorld, placement: GraspPlacement, open_hand: FloatArray
 
 def _place(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str, below_top_m: float,
            rotation: FloatArray) -> tuple[GraspPlacement, FloatArray, FloatArray]:
-    """The placement with one hand rotation, and the open and the width's postures."""
+    """The placement with one hand rotation, and the open and the width's postures: a
+    sphere's ``SPHERE_BELOW_EQUATOR_M`` under its equator if the closing fingers meet it
+    with their pads there, else at its equator."""
+    if world.spec.shape != "sphere":
+        return _place_at(world, decoder, grasp_type, below_top_m, rotation)
+    radius = world.spec.size[0]
+    placed = _place_at(world, decoder, grasp_type,
+                       max(below_top_m, radius + SPHERE_BELOW_EQUATOR_M), rotation)
+    if below_top_m >= radius + SPHERE_BELOW_EQUATOR_M or all(
+            _pad_meets_first(world, decoder, grasp_type, placed[0], finger)
+            for finger in _CLOSING[grasp_type]):
+        return placed
+    return _place_at(world, decoder, grasp_type, max(below_top_m, radius), rotation)
+
+
+def _pad_meets_first(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str,
+                     placement: GraspPlacement, finger: str) -> bool:
+    """Whether ``finger`` meets the sphere with its pad as the grasp closes: at the largest
+    grasp size where the finger reaches the sphere (bisection to 0.1 mm), its pad disc is
+    within ``PAD_TOUCH_M`` of it (a medial phalanx that meets the sphere first carries no
+    sensor, and pushes it before the pads feel it)."""
+    pose = (placement.flange_pos, placement.flange_quat)
+    low, high = decoder.size_range[0], placement.pregrasp_size_m
+    if world.finger_clearance(posture(decoder, grasp_type, high), *pose, finger) <= 0.0:
+        return False
+    if world.finger_clearance(posture(decoder, grasp_type, low), *pose, finger) > 0.0:
+        return False  # it never reaches the sphere
+    while high - low > 1e-4:
+        mid = (low + high) / 2
+        if world.finger_clearance(posture(decoder, grasp_type, mid), *pose, finger) > 0.0:
+            high = mid
+        else:
+            low = mid
+    f = FINGERS.index(finger)
+    pads, frames = world.pad_frames_at(posture(decoder, grasp_type, low))
+    rotation = matrix_from_quat(placement.flange_quat)
+    offset = rotation.T @ (world.object_pose().pos - placement.flange_pos) - pads[f]
+    along = float(offset @ frames[f][:, 0])  # along the pad normal, from the pad frame
+    across = float(np.linalg.norm(offset - along * frames[f][:, 0]))
+    out = np.hypot(along - min(max(along, 0.0), PAD_THICKNESS),
+                   across - min(across, PAD_DIAMETER / 2))
+    return bool(out - world.spec.size[0] <= PAD_TOUCH_M)
+
+
+def _place_at(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str, below_top_m: float,
+              rotation: FloatArray) -> tuple[GraspPlacement, FloatArray, FloatArray]:
+    """The placement with one hand rotation at one depth, and the open and the width's
+    postures."""
+    spec = world.spec
+    sphere = spec.shape == "sphere"
+    thin = spec.shape == "cylinder" and spec.size[0] <= THIN_RADIUS_M
+    # Only the thumb and index meet the object: their centroid goes on its axis.
+    pair = (grasp_type == "pinch" and (sphere or thin)) or (
+        grasp_type == "lateral_tripod" and thin)
+    if sphere:
+        below_top_m = max(below_top_m, spec.size[0])
     obj = world.object_pose().pos
     top = obj[2] + world.spec.half_height
     lowest = world.support_top("table")[2] + MIN_HEIGHT_M
@@ -131,12 +231,23 @@ def _place(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str, below_
     half_x = float(half_extents(world)[0])
     contact = posture(decoder, grasp_type, 2 * half_x + 0.004)
     flange = world.flange_position_for(contact, centre, rotation,
-                                       fingers=_CENTRED_PADS[grasp_type])
+                                       fingers=(0, 1) if pair else _CENTRED_PADS[grasp_type])
     low, high = decoder.size_range
-    pregrasp = float(min(max(2 * half_x + PREGRASP_MARGIN_M, low), high))
+    margin = SPHERE_PREGRASP_MARGIN_M if sphere else PREGRASP_MARGIN_M
+    pregrasp = float(min(max(2 * half_x + margin, low), high))
     quat = quat_from_matrix(rotation)
     open_hand = posture(decoder, grasp_type, pregrasp)
-    for _ in range(3 if grasp_type != "pinch" else 0):  # the pinch is already clear of it
-        flange[0] += world.finger_clearance(open_hand, flange, quat, "thumb") - THUMB_GAP_M
+    if pair:  # the thumb and index reach it together: both just touch at one size
+        size = 2 * half_x + 0.004
+        for _ in range(4):
+            thumb, index = (world.finger_clearance(posture(decoder, grasp_type, size), flange,
+                                                   quat, finger)
+                            for finger in ("thumb", "index"))
+            flange[0] += (thumb - index) / 2
+            size = min(max(size - (thumb + index), low), high)  # closing shortens both
+    elif grasp_type != "pinch":  # the pinch is already clear of it
+        at, gap = (contact, SPHERE_THUMB_GAP_M) if sphere else (open_hand, THUMB_GAP_M)
+        for _ in range(3):
+            flange[0] += world.finger_clearance(at, flange, quat, "thumb") - gap
     approach: FloatArray = flange + APPROACH_M * rotation[:, 1]  # base +y: away from the palm
     return GraspPlacement(flange, quat, pregrasp, approach), open_hand, contact
