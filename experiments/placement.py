@@ -41,7 +41,7 @@ and index alone: at the sizes that fit it the lateral tripod's middle curls in b
 pair, short of it. The pair is centred on its axis and moved along the grasp axis until
 both reach it at the same size (a tall thin object that one pad touches first tips over).
 Their pads meet it with their rims, on opposite sides, so that the contact normals are
-opposed; laid flat against it they would form a V (their normals are 55-65 degrees from
+opposed; laid flat against it they would form a V (their normals are 50-65 degrees from
 opposed) that squeezes the cylinder out unless the friction coefficient exceeds the
 tangent of half that angle, about 0.6.
 """
