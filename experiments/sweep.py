@@ -51,6 +51,8 @@ FRICTIONS = (0.4, 0.8)
 #: Open-loop grasp sizes relative to the object's width, m: too tight and too loose.
 TIGHT_M = -0.015
 LOOSE_M = 0.002
+#: The chart's bar colours, one per controller in the table's order.
+COLOURS = ("tab:blue", "tab:orange", "tab:olive", "tab:gray", "tab:green", "tab:purple")
 CONTROLLERS = ("synergy", "paper", "open_loop_tight", "open_loop_loose", "per_finger")
 
 
@@ -127,12 +129,14 @@ RunCase = Callable[[Case, Path], Outcome]
 @dataclass(frozen=True)
 class Finished:
     """One run as a runner hands it back: its row, and the process that ran it (0 if none
-    answered) with that process's peak resident memory, MB, after the run."""
+    answered) with that process's peak resident memory, MB, after the run and the CPU time
+    the run took in it, s."""
 
     case: Case
     row: Row
     worker: int = 0
     peak_rss_mb: float = math.nan
+    cpu_s: float = math.nan
 
 
 def peak_rss_mb() -> float:
@@ -141,8 +145,12 @@ def peak_rss_mb() -> float:
 
 
 def run_measured(run: RunCase, case: Case, runs_dir: Path) -> Finished:
-    """Run one case where this is called (a worker's entry point): its row and memory."""
-    return Finished(case, row(case, run(case, runs_dir)), os.getpid(), peak_rss_mb())
+    """Run one case where this is called (a worker's entry point): its row, memory and CPU
+    time."""
+    cpu0 = time.process_time()
+    outcome = run(case, runs_dir)
+    return Finished(case, row(case, outcome), os.getpid(), peak_rss_mb(),
+                    time.process_time() - cpu0)
 
 
 def lost(case: Case, error: str, wall_s: float) -> Finished:
@@ -250,7 +258,7 @@ def summarize(rows: Sequence[dict[str, object]]) -> dict[str, dict[str, float]]:
 
 def chart(rows: Sequence[dict[str, object]], path: Path) -> Path:
     """Four bar charts side by side: held rate, success rate (slip under 5 mm too), median
-    slip, median peak force."""
+    slip, median peak force; a colour per controller."""
     summary = summarize(rows)
     names = list(summary)
     fig = Figure(figsize=(12, 3.6), layout="constrained")
@@ -261,7 +269,7 @@ def chart(rows: Sequence[dict[str, object]], path: Path) -> Path:
                                        ("peak_normal_n", "median peak normal force (N)")),
                                 strict=True):
         ax.bar(range(len(names)), [summary[n][key] for n in names],
-               color=["tab:blue", "tab:orange", "tab:olive", "tab:gray"][:len(names)])
+               color=[COLOURS[i % len(COLOURS)] for i in range(len(names))])
         ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize="small")
         ax.set_title(label, fontsize="medium")
     fig.suptitle(f"pick and place sweep: {len(rows)} runs")

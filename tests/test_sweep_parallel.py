@@ -24,7 +24,7 @@ import pytest
 from experiments import sweep, sweep_pool, sweep_table
 from experiments.outcome import Outcome
 
-FOAM_BRICK = sweep.cases(["foam_brick"], frictions=())  # 2 grasps x 1 friction x 4 = 8
+FOAM_BRICK = sweep.cases(["foam_brick"], frictions=())  # 2 grasps, 1 friction, each controller
 
 
 def _index(case: sweep.Case) -> int:
@@ -67,7 +67,9 @@ def test_crashed_and_hung_runs_are_failed_rows_and_the_sweep_goes_on(tmp_path: P
         float(i) for i, c in enumerate(FOAM_BRICK)
         if (c.grasp_type, c.controller) in errors]
     assert not any(r["held"] for r in rows if r["error"])
-    assert "8/8" in progress.getvalue().split("\r")[-1] and "3 failed" in progress.getvalue()
+    count = len(FOAM_BRICK)
+    assert f"{count}/{count}" in progress.getvalue().split("\r")[-1]
+    assert "3 failed" in progress.getvalue()
     table = sweep_table.read_csv(tmp_path / "sweep.csv")
     assert [sweep_table.key(r) for r in table] == [c.key for c in FOAM_BRICK]
 
@@ -79,7 +81,7 @@ def test_each_worker_is_replaced_after_its_runs_and_reports_its_memory(tmp_path:
     pids = [f.worker for f in finished]
     assert len(set(pids)) == 3 and pids == sorted(pids, key=pids.index)  # 2 runs each
     assert os.getpid() not in pids
-    assert all(20 < f.peak_rss_mb < 2000 for f in finished)
+    assert all(20 < f.peak_rss_mb < 2000 and 0 <= f.cpu_s < 5 for f in finished)
 
 
 def test_the_default_is_a_worker_per_usable_core() -> None:
@@ -104,7 +106,8 @@ def test_resume_runs_only_the_cases_missing_from_the_table(tmp_path: Path) -> No
     resumed = sweep.run_sweep(FOAM_BRICK, tmp_path, progress, resume=True,
                               runner=partial(sweep.in_process, run=recorded))
     assert ran == FOAM_BRICK[5:]
-    assert progress.getvalue().split("\r")[1].startswith("[" + "#" * 19)  # starts at 5/8
+    assert progress.getvalue().split("\r")[1].startswith(
+        f"[{'#' * round(30 * 5 / len(FOAM_BRICK))}.")  # it starts at 5 done
     assert path.read_bytes() == table and len(resumed) == len(full)
     # Resuming a finished sweep runs nothing.
     ran.clear()
