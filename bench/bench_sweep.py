@@ -92,7 +92,8 @@ def soak(selected: Sequence[sweep.Case], runs: int, workers: int,
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
-    parser.add_argument("--cases", type=int, default=12, help="runs of the default ones (default 12)")
+    parser.add_argument("--cases", type=int, default=12,
+                        help="runs of the default ones (default 12)")
     parser.add_argument("--full", action="store_true", help="all the default runs")
     parser.add_argument("--workers", type=int, default=sweep_pool.usable_cores(),
                         help="N (default: the usable cores)")
