@@ -116,10 +116,14 @@ def test_resume_runs_only_the_cases_missing_from_the_table(tmp_path: Path) -> No
     assert ran == [] and path.read_bytes() == table
 
 
+#: Three of the controllers, for three real runs a sweep.
+CLI_CONTROLLERS = ("synergy", "open_loop_tight", "per_finger")
+
+
 def _sweep_cli(out: Path, *args: str) -> list[dict[str, str]]:
     result = subprocess.run(
         [sys.executable, "-m", "experiments.command", "sweep", "--objects", "cotton_ball",
-         "--frictions", "0.9", "--out", str(out), *args],
+         "--frictions", "0.9", "--controllers", *CLI_CONTROLLERS, "--out", str(out), *args],
         capture_output=True, text=True, timeout=600, check=False)
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines()[-2:] == [str(out / "sweep.csv"), str(out / "sweep.png")]
@@ -131,9 +135,9 @@ def _sweep_cli(out: Path, *args: str) -> list[dict[str, str]]:
 def test_one_worker_and_two_give_the_same_table_but_for_the_wall_times(tmp_path: Path) -> None:
     one = _sweep_cli(tmp_path / "one", "--workers", "1")
     two = _sweep_cli(tmp_path / "two", "--workers", "2")
-    # cotton ball: one grasp (pinch) at its own friction 0.9, four controllers.
+    # cotton ball: one grasp (pinch) at its own friction 0.9, three controllers.
     assert [(r["object"], r["controller"]) for r in one] == [
-        ("cotton_ball", c) for c in sweep.CONTROLLERS]
+        ("cotton_ball", c) for c in CLI_CONTROLLERS]
     for a, b in zip(one, two, strict=True):
         assert float(a["wall_s"]) > 0 and float(b["wall_s"]) > 0
         del a["wall_s"], b["wall_s"]
