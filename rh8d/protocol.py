@@ -18,7 +18,6 @@ appear inside a packet; the CRC covers the stuffed packet from the first header 
 from __future__ import annotations
 
 import struct
-from array import array
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum, IntEnum
@@ -190,23 +189,40 @@ def _make_crc_table() -> tuple[int, ...]:
 
 
 _CRC_TABLE = _make_crc_table()
-# Two bytes a step (128 KiB): the CRC is most of the cost of decoding a packet.
-_CRC_TABLE_16 = array(
-    "H",
-    (
-        ((_CRC_TABLE[high] << 8) & 0xFFFF) ^ _CRC_TABLE[(_CRC_TABLE[high] >> 8) ^ low]
-        for high in range(256)
-        for low in range(256)
-    ),
-)
+# Two bytes a step: the CRC is most of the cost of a packet. A list, not an array: its
+# entries are ints already (an array makes one per lookup), for 2 MiB instead of 128 KiB.
+_CRC_TABLE_16 = [
+    ((_CRC_TABLE[high] << 8) & 0xFFFF) ^ _CRC_TABLE[(_CRC_TABLE[high] >> 8) ^ low]
+    for high in range(256)
+    for low in range(256)
+]
+_CRC_WORDS: dict[int, struct.Struct] = {}  # the big-endian 16-bit words of n bytes, by n
+#: CRCs of the packets seen last: an emulated device checks the very bytes its host's
+#: encoder framed, and the host the device's replies (one computation for the two).
+_CRC_MEMO: dict[bytes, int] = {}
+_CRC_MEMO_LIMIT = 256
 
 
 def crc16(data: bytes | bytearray | memoryview) -> int:
     """CRC-16 of Protocol 2.0: polynomial 0x8005, initial value 0, not reflected."""
+    key = data if type(data) is bytes else bytes(data)
+    crc = _CRC_MEMO.get(key)
+    if crc is None:
+        crc = _crc16(key)
+        if len(_CRC_MEMO) >= _CRC_MEMO_LIMIT:
+            _CRC_MEMO.clear()
+        _CRC_MEMO[key] = crc
+    return crc
+
+
+def _crc16(data: bytes) -> int:
+    size = len(data)
+    words = _CRC_WORDS.get(size)
+    if words is None:
+        words = _CRC_WORDS[size] = struct.Struct(f">{size // 2}H")
     crc = 0
     table = _CRC_TABLE_16
-    size = len(data)
-    for word in struct.unpack_from(f">{size // 2}H", data):
+    for word in words.unpack_from(data):
         crc = table[crc ^ word]
     if size & 1:
         crc = ((crc << 8) & 0xFFFF) ^ _CRC_TABLE[(crc >> 8) ^ data[-1]]
@@ -389,9 +405,9 @@ def _parse_id_list(raw: Iterable[int], what: str) -> list[int]:
     ids = list(raw)
     if len(set(ids)) != len(ids):
         raise ProtocolError(f"{what} names an id twice: {ids}")
-    for id in ids:
-        if id > MAX_ID:
-            raise ProtocolError(f"{what} names id {id}, above {MAX_ID}")
+    if ids and max(ids) > MAX_ID:
+        high = next(id for id in ids if id > MAX_ID)
+        raise ProtocolError(f"{what} names id {high}, above {MAX_ID}")
     return ids
 
 
@@ -434,14 +450,15 @@ def parse_sync_write_params(params: bytes) -> tuple[int, int, dict[int, bytes]]:
     """SYNC_WRITE parameters -> ``(address, length, {id: data})``."""
     _need(params, 6, "SYNC_WRITE", exact=False)
     address, length = _parse_address_length(params, "SYNC_WRITE")
-    body = params[4:]
-    if len(body) % (length + 1):
+    body = bytes(params[4:])
+    step = length + 1
+    if len(body) % step:
         raise ProtocolError(
-            f"SYNC_WRITE body of {len(body)} bytes is not a whole number of {length + 1}-byte items"
+            f"SYNC_WRITE body of {len(body)} bytes is not a whole number of {step}-byte items"
         )
-    items = [body[i : i + length + 1] for i in range(0, len(body), length + 1)]
-    ids = _parse_id_list((item[0] for item in items), "SYNC_WRITE")
-    return address, length, {id: bytes(item[1:]) for id, item in zip(ids, items, strict=True)}
+    ids = _parse_id_list(body[::step], "SYNC_WRITE")  # each item's first byte
+    return address, length, {id: body[at + 1 : at + step]
+                             for id, at in zip(ids, range(0, len(body), step), strict=True)}
 
 
 def parse_bulk_read_params(params: bytes) -> list[tuple[int, int, int]]:
@@ -494,11 +511,14 @@ def parse_frame(
     except ProtocolError:
         return RejectReason.BAD_STUFFING
     id = frame[start + 4]
-    if body[0] != Instruction.STATUS:
+    if body[0] != _STATUS:
         return InstructionPacket(id, body[0], body[1:])
     if len(body) < 2:
         return RejectReason.BAD_LENGTH
     return StatusPacket(id, body[1], body[2:])
+
+
+_STATUS = int(Instruction.STATUS)
 
 
 def _next_start(buf: bytearray, begin: int, stop: int) -> int:

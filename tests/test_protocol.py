@@ -97,6 +97,21 @@ def test_crc_matches_bitwise_reference(data: bytes) -> None:
     assert p.crc16(data) == crc16_bitwise(data)
 
 
+@settings(max_examples=50)
+@given(st.lists(st.binary(max_size=60), min_size=1, max_size=40), st.integers(1, 8))
+def test_a_remembered_crc_is_the_crc_of_the_same_bytes(blocks: list[bytes], limit: int) -> None:
+    """Asked again, as bytes, bytearray or memoryview, past the memo's limit (cleared)."""
+    saved, p._CRC_MEMO_LIMIT = p._CRC_MEMO_LIMIT, limit
+    p._CRC_MEMO.clear()
+    try:
+        for data in blocks + blocks[::-1]:
+            for form in (data, bytearray(data), memoryview(data)):
+                assert p.crc16(form) == crc16_bitwise(data)
+            assert len(p._CRC_MEMO) <= limit
+    finally:
+        p._CRC_MEMO_LIMIT = saved
+
+
 # Stuffing.
 
 

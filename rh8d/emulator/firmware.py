@@ -74,7 +74,7 @@ from __future__ import annotations
 import struct
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from dataclasses import fields as dataclass_fields
 from typing import NamedTuple
@@ -244,30 +244,31 @@ def _codec(register: Register) -> struct.Struct:
     return struct.Struct("<" + _code(register))
 
 
-_Slot = tuple[int, struct.Struct]
+#: A limit's two registers: (unpack_from, address) of the low one, then of the high one.
+_Limit = tuple[Callable[..., tuple[int, ...]], int, Callable[..., tuple[int, ...]], int]
 
 
 class _WritePlan(NamedTuple):
     """The parts of the write checks that depend only on where a write lands and how long it
-    is, worked out once per (address, size): whether it is off the table or touches a byte
-    that is read-only or no register's (``access``), whether it starts in the EEPROM, and,
-    unless it covers part of a register (``codec`` None), the covered registers' values in
-    one unpack with their ranges and the (address, codec) of each one's limit registers."""
+    is, worked out once per (address, size): ``access`` (ACCESS if it is off the table or
+    touches a byte that is read-only or no register's, else 0), whether it starts in the
+    EEPROM, ``partial`` (DATA_LENGTH if it covers part of a register, else 0), and the
+    covered registers' values in one unpack with each one's (low, high, limit registers)."""
 
-    access: bool
+    access: int
     eeprom: bool
-    codec: struct.Struct | None
-    ranges: tuple[tuple[int, int], ...] = ()
-    limits: tuple[tuple[_Slot, _Slot] | None, ...] = ()
+    partial: int
+    unpack: Callable[[bytes], tuple[int, ...]] = tuple
+    checks: tuple[tuple[int, int, _Limit | None], ...] = ()
 
 
 def _plan_write(regs: Registers, address: int, size: int) -> _WritePlan:
     end = address + size
     if end > regs.size:
-        return _WritePlan(True, False, None)
+        return _WritePlan(StatusError.ACCESS, False, 0)
     covered = regs.owner[address:end]
     if any(f is None or f.access != "rw" for f in covered):
-        return _WritePlan(True, False, None)
+        return _WritePlan(StatusError.ACCESS, False, 0)
     eeprom = address < EEPROM_END
     registers: list[Register] = []
     offset = 0  # each covered register once, walking from one to the next
@@ -277,14 +278,16 @@ def _plan_write(regs: Registers, address: int, size: int) -> _WritePlan:
         registers.append(f)
         offset += f.size
     if not registers or registers[0].address < address or registers[-1].end > end:
-        return _WritePlan(False, eeprom, None)
-    slots = {name: (regs.fields[name].address, _codec(regs.fields[name]))
-             for name in regs.fields}
-    return _WritePlan(
-        False, eeprom, struct.Struct("<" + "".join(_code(f) for f in registers)),
-        tuple(f.range for f in registers),
-        tuple((slots[LIMITED_BY[f.name][0]], slots[LIMITED_BY[f.name][1]])
-              if f.name in LIMITED_BY else None for f in registers))
+        return _WritePlan(0, eeprom, StatusError.DATA_LENGTH)
+
+    def limit(name: str) -> _Limit | None:
+        if name not in LIMITED_BY:
+            return None
+        low, high = (regs.fields[n] for n in LIMITED_BY[name])
+        return _codec(low).unpack_from, low.address, _codec(high).unpack_from, high.address
+
+    return _WritePlan(0, eeprom, 0, struct.Struct("<" + "".join(map(_code, registers))).unpack,
+                      tuple((*f.range, limit(f.name)) for f in registers))
 
 
 class Firmware:
@@ -397,21 +400,20 @@ class Firmware:
         if plan is None:
             plan = self._write_plans[address, len(data)] = _plan_write(self.registers, address,
                                                                        len(data))
-        if plan.access:
-            return StatusError.ACCESS
-        if plan.eeprom and self._torque_enabled():
+        access, eeprom, partial, unpack, checks = plan
+        if access:
+            return access
+        if eeprom and self._torque_enabled():
             return StatusError.ACCESS  # the EEPROM is locked while torque is on
-        if plan.codec is None:
-            return StatusError.DATA_LENGTH
+        if partial:
+            return partial
         memory = self.registers.memory
-        for value, (low, high), limit in zip(plan.codec.unpack(data), plan.ranges, plan.limits,
-                                             strict=True):
+        for value, (low, high, limit) in zip(unpack(data), checks, strict=True):
             if not low <= value <= high:
                 return StatusError.DATA_RANGE
             if limit is not None:
-                (low_at, low_codec), (high_at, high_codec) = limit
-                if not (low_codec.unpack_from(memory, low_at)[0] <= value
-                        <= high_codec.unpack_from(memory, high_at)[0]):
+                low_limit, low_at, high_limit, high_at = limit
+                if not low_limit(memory, low_at)[0] <= value <= high_limit(memory, high_at)[0]:
                     return StatusError.DATA_LIMIT
         return 0
 
