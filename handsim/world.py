@@ -609,7 +609,8 @@ class World:
         Sums the contact forces the world exerts on the distal link and pad of each finger,
         so pressing on a pad gives a negative x; tangential forces are y and z. The ring and
         little fingers report too. Computed once per physics state (the sensor board and the
-        recorder read the same frame); each call returns its own copy.
+        recorder read the same frame): a step or reset of the world, or another
+        ``data.time``, is a new state. Each call returns its own copy.
         """
         m, d = self.model, self.data
         state = (self._state, d.time)  # the time too: a caller may step ``data`` itself
