@@ -10,11 +10,14 @@ import pytest
 from matplotlib.image import imread
 
 from controller import ControllerParams, ControllerState, Mode, Observation, Request, step
+from controller.params import EXTENSIONS_OFF
 from controller.plot import MODE_COLOURS, _mode_spans, signal_figure
 from controller.runlog import RunLogWriter, read_run
 from experiments.command import main
 
-PARAMS = ControllerParams(k_grasp_m_per_n=0.02, support_debounce=3)
+# The script below is written for the plain law (a load along pad z carries, a push releases).
+PARAMS = ControllerParams.model_validate({**EXTENSIONS_OFF, "k_grasp_m_per_n": 0.02,
+                                          "support_debounce": 3})
 
 
 def _observation(normal: float, up: float, request: Request = Request.NONE) -> Observation:

@@ -69,13 +69,13 @@ def test_each_figure_comes_from_its_outcome_at_the_printed_precision() -> None:
     moved = status_table(outcomes(
         rotate_and_place=pinned("rotate_and_place", slip_mm=6.04, peak_normal_n=5.46),
         add_weight=pinned("add_weight", details={**PINNED["add_weight"]["details"],
-                                                 "size_after_step3_mm": 79.86448326909154,
+                                                 "size_after_step3_mm": 78.50000000000001,
                                                  "tightened_steps": 2}),
     )).splitlines()
     assert [i for i, (a, b) in enumerate(zip(base, moved, strict=True)) if a != b] == [3, 6]
     assert "slip 6.0 mm, peak 5.5 N" in moved[3] and moved[3].endswith("| **not met** |")
-    assert "79.9 → 79.9 mm, 2 of the 3 lots tightened it" in moved[6]
-    assert "lifted 92 mm, carried 25 cm, slip 0.1 mm, peak 6.1 N, let go 0.08 s" in base[2]
+    assert "78.4 → 78.5 mm, 2 of the 3 lots tightened it" in moved[6]
+    assert "lifted 92 mm, carried 25 cm, slip 0.1 mm, peak 8.5 N, let go 0.08 s" in base[2]
 
 
 def test_write_replaces_only_the_table_between_the_markers(tmp_path: Path) -> None:
