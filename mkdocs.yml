@@ -6,6 +6,7 @@ site_dir: site
 theme: mkdocs
 exclude_docs: |
   *.py
+  images/*.md
 # The project's other pages (docs/*.md beside CONTRACTS.md) are built and link-checked, and
 # reached from index.md or the nav once listed there.
 not_in_nav: |
