@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
 from typing import Self
@@ -49,20 +50,40 @@ class JointCalibration(BaseModel):
         """Signed: negative when ticks grow toward the lower limit."""
         return (self.upper_rad - self.lower_rad) / (self.tick_at_upper - self.tick_at_lower)
 
+    @cached_property
+    def linear(self) -> tuple[float, float, int, float]:
+        """``(lower_rad, upper_rad, tick_at_lower, rad_per_tick)``: the map's numbers, for
+        :class:`Calibration`'s conversions of all joints at once."""
+        return self.lower_rad, self.upper_rad, self.tick_at_lower, self.rad_per_tick
+
     def clamp(self, angle_rad: float) -> float:
         """The angle limited to the joint's range; ValueError when it is not a finite number."""
-        if not math.isfinite(angle_rad):
-            raise ValueError(f"joint target must be a finite angle in radians, got {angle_rad!r}")
-        return min(max(angle_rad, self.lower_rad), self.upper_rad)
+        return _clamp(angle_rad, self.lower_rad, self.upper_rad)
 
     def to_ticks(self, angle_rad: float) -> int:
         """Goal-position ticks for an angle, after clamping it to the joint's range."""
-        ticks = self.tick_at_lower + (self.clamp(angle_rad) - self.lower_rad) / self.rad_per_tick
-        return min(max(round(ticks), 0), TICK_MAX)
+        return _ticks(angle_rad, *self.linear)
 
     def to_rad(self, ticks: int) -> float:
         """The angle of a position reading (not clamped: a reading may lie past the limits)."""
         return self.lower_rad + (ticks - self.tick_at_lower) * self.rad_per_tick
+
+
+# The conversions as plain functions of the map's numbers, clamping by comparison (what
+# min(max(x, low), high) returns, without the two calls): a command converts every joint.
+
+
+def _clamp(angle_rad: float, lower: float, upper: float) -> float:
+    if not math.isfinite(angle_rad):
+        raise ValueError(f"joint target must be a finite angle in radians, got {angle_rad!r}")
+    angle = lower if lower > angle_rad else angle_rad
+    return upper if upper < angle else angle
+
+
+def _ticks(angle_rad: float, lower: float, upper: float, tick_at_lower: int,
+           rad_per_tick: float) -> int:
+    ticks = round(tick_at_lower + (_clamp(angle_rad, lower, upper) - lower) / rad_per_tick)
+    return 0 if ticks < 0 else (TICK_MAX if ticks > TICK_MAX else ticks)
 
 
 def _default_joints() -> dict[str, JointCalibration]:
@@ -91,6 +112,21 @@ class Calibration(BaseModel):
                 f"missing {missing}, unknown {unknown}"
             )
         return self
+
+    def goal_ticks(self, targets: Mapping[str, float]) -> dict[str, int]:
+        """``JointCalibration.to_ticks`` of each target, by joint name (KeyError: no such
+        joint; ValueError: a target that is not a finite number)."""
+        joints = self.joints
+        return {name: _ticks(angle, *joints[name].linear) for name, angle in targets.items()}
+
+    def angles(self, ticks: Mapping[str, int]) -> dict[str, float]:
+        """``JointCalibration.to_rad`` of each reading, by joint name."""
+        joints = self.joints
+        out = {}
+        for name, t in ticks.items():
+            lower, _, tick_at_lower, rad_per_tick = joints[name].linear
+            out[name] = lower + (t - tick_at_lower) * rad_per_tick
+        return out
 
     def speed_to_units(self, joint: str, speed_rad_s: float) -> int:
         """Goal-speed units for a joint speed; at least 1, since 0 would mean full speed."""

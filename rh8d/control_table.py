@@ -265,20 +265,29 @@ def compile_block(block: Block) -> BlockCodec:
     head = struct.pack("<HH", block.address, block.length)
     row_layout = "B" + "".join(layout[1:])
     row_structs: dict[int, struct.Struct] = {}
+    values_of = operator.itemgetter(*names) if len(names) > 1 else \
+        (lambda row: (row[names[0]],))
+    width, step = len(names), len(names) + 1
+    columns = ((0, (0, MAX_ID)), *enumerate(ranges, start=1))  # the ids', then each value's
 
     def rows(values: Mapping[int, Mapping[str, int]]) -> bytes | None:
-        flat: list[int] = []
-        for id, row in values.items():
-            if type(id) is not int or not 0 <= id <= MAX_ID or row.keys() != name_set:
-                return None
-            flat.append(id)
-            for name, (low, high) in zip(names, ranges, strict=True):
-                value = row[name]
-                if type(value) is not int or not low <= value <= high:
-                    return None
-                flat.append(value)
         count = len(values)
         if not count:
+            return None
+        flat: list[int] = []
+        try:
+            for id, row in values.items():
+                if len(row) != width:  # with every name found: no other key
+                    return None
+                flat.append(id)
+                flat += values_of(row)
+            if set(map(type, flat)) != {int}:
+                return None
+            for column, (low, high) in columns:  # one C-level pass over each column
+                values_in = flat[column::step]
+                if min(values_in) < low or max(values_in) > high:
+                    return None
+        except (KeyError, TypeError):  # a name missing, a row that is no mapping
             return None
         rows_struct = row_structs.get(count)
         if rows_struct is None:

@@ -108,11 +108,15 @@ class RH8D:
         """
         raw = self.bus.sync_read(self._id_list, ACTUATOR_STATE_BLOCK, alerts=False)
         state = HandState(time.monotonic(), {}, {}, {}, {}, {}, {}, {})
+        joints, unit = self.calibration.joints, self.calibration.speed_unit_ticks_s
         for name, id in self.ids.items():
-            r, joint = raw[id], self.calibration.joints[name]
-            state.positions_rad[name] = joint.to_rad(r["present_position"])
-            state.goals_rad[name] = joint.to_rad(r["goal_position"])
-            state.speeds_rad_s[name] = self.calibration.units_to_speed(name, r["present_speed"])
+            r = raw[id]
+            # JointCalibration.to_rad and Calibration.units_to_speed, with the numbers at hand
+            lower, _, tick_at_lower, rad_per_tick = joints[name].linear
+            state.positions_rad[name] = lower + (r["present_position"] - tick_at_lower) \
+                * rad_per_tick
+            state.goals_rad[name] = lower + (r["goal_position"] - tick_at_lower) * rad_per_tick
+            state.speeds_rad_s[name] = r["present_speed"] * unit * rad_per_tick
             state.currents_ma[name] = r["present_current"]
             state.temperatures_c[name] = r["present_temperature"]
             state.moving[name] = bool(r["moving"])
@@ -128,18 +132,17 @@ class RH8D:
         which case nothing is sent.
         """
         self._check_names(targets)
-        joints = self.calibration.joints
-        ticks = {name: joints[name].to_ticks(angle) for name, angle in targets.items()}
-        units = {
-            name: 0 if speed is None else self.calibration.speed_to_units(name, speed)
-            for name in targets
-        }
-        if ticks:
-            self.bus.sync_write(
-                ACTUATOR_GOAL_BLOCK,
-                {self.ids[n]: {"goal_position": ticks[n], "goal_speed": units[n]} for n in ticks},
-            )
-        return {name: joints[name].to_rad(t) for name, t in ticks.items()}
+        calibration, ids = self.calibration, self.ids
+        ticks = calibration.goal_ticks(targets)
+        if speed is None:
+            rows = {ids[n]: {"goal_position": t, "goal_speed": 0} for n, t in ticks.items()}
+        else:
+            rows = {ids[n]: {"goal_position": t,
+                             "goal_speed": calibration.speed_to_units(n, speed)}
+                    for n, t in ticks.items()}
+        if rows:
+            self.bus.sync_write(ACTUATOR_GOAL_BLOCK, rows)
+        return calibration.angles(ticks)
 
     def clear_errors(self, joints: Iterable[str] | None = None) -> None:
         """Zero the hardware-error register of ``joints`` (default: all) with one SYNC_WRITE.

@@ -84,6 +84,15 @@ def test_compiled_sync_write_rows_equal_the_codecs_packet(data: st.DataObject) -
                              min_size=1 if valid else 0, max_size=10, unique=True))
     values = {id: {n: data.draw(st.integers(*r.range) if valid else raw)
                    for n, r in zip(names, block.registers, strict=True)} for id in ids}
+    if not valid:  # also what only the types or the keys make wrong
+        for row in values.values():
+            odd = data.draw(st.sampled_from(["none", "float", "missing", "extra"]))
+            if odd == "float":
+                row[names[-1]] = 1.0
+            elif odd == "missing":
+                del row[names[0]]
+            elif odd == "extra":
+                row["moving"] = 0
     params = compile_block(block).rows(values)
 
     def plain() -> object:
@@ -97,3 +106,13 @@ def test_compiled_sync_write_rows_equal_the_codecs_packet(data: st.DataObject) -
     else:
         with pytest.raises((ValueError, TypeError)):
             plain()
+
+
+def test_rows_refuse_a_row_with_a_name_too_many_or_too_few_or_a_value_no_int() -> None:
+    rows = plan_block(_WRITABLE_RUNS[0]).codec.rows
+    good = {"goal_position": 100, "goal_speed": 0, "torque_limit": 1023}
+    assert rows({31: good, 32: dict(good)}) is not None
+    for bad in ({**good, "moving": 0}, {"goal_position": 100, "goal_speed": 0},
+                {**good, "torque_limit": 1023.0}, {**good, "goal_speed": -1}):
+        assert rows({31: good, 32: bad}) is None
+    assert rows({253: good}) is None and rows({-1: good}) is None and rows({}) is None

@@ -411,3 +411,60 @@ def test_bad_calibration_files_say_what_is_wrong(
 def test_missing_calibration_file() -> None:
     with pytest.raises(CalibrationError, match="cannot read"):
         Calibration.load("/nonexistent/cal.json")
+
+
+@st.composite
+def calibrations(draw: st.DrawFn) -> Calibration:
+    """Any valid map per joint: either direction, any tick span, ranges round or not."""
+    joints = {}
+    for name in ACTUATORS:
+        lower = draw(st.floats(-3.0, 2.9))
+        upper = draw(st.floats(lower + 1e-3, 3.0))
+        lo, hi = draw(st.lists(st.integers(0, 4095), min_size=2, max_size=2, unique=True))
+        joints[name] = JointCalibration(lower_rad=lower, upper_rad=upper, tick_at_lower=lo,
+                                        tick_at_upper=hi)
+    return Calibration(joints=joints)
+
+
+def _reference_ticks(joint: JointCalibration, angle: float) -> int:
+    """The map as its docstring says, with min and max."""
+    clamped = min(max(angle, joint.lower_rad), joint.upper_rad)
+    ticks = joint.tick_at_lower + (clamped - joint.lower_rad) / joint.rad_per_tick
+    return min(max(round(ticks), 0), 4095)
+
+
+@settings(max_examples=150, deadline=None)
+@given(calibrations(),
+       st.lists(st.floats(-10, 10) | st.sampled_from([-0.0, 0.0]) | st.integers(-3, 3),
+                min_size=8, max_size=8),
+       st.lists(st.integers(-100, 5000), min_size=8, max_size=8))
+def test_the_calibrations_conversions_of_all_joints_are_each_joints(
+    cal: Calibration, angles: list[float], ticks: list[int]
+) -> None:
+    targets = dict(zip(ACTUATORS, angles, strict=True))
+    goal = cal.goal_ticks(targets)
+    assert goal == {n: _reference_ticks(cal.joints[n], a) for n, a in targets.items()}
+    assert goal == {n: cal.joints[n].to_ticks(a) for n, a in targets.items()}
+    for n, a in targets.items():
+        want = min(max(a, cal.joints[n].lower_rad), cal.joints[n].upper_rad)
+        assert repr(cal.joints[n].clamp(a)) == repr(want)  # -0.0 and ints kept as min/max keep
+    readings = dict(zip(ACTUATORS, ticks, strict=True))
+    angles_back = cal.angles(readings)
+    assert angles_back == {n: cal.joints[n].lower_rad + (t - cal.joints[n].tick_at_lower)
+                           * cal.joints[n].rad_per_tick for n, t in readings.items()}
+    assert angles_back == {n: cal.joints[n].to_rad(t) for n, t in readings.items()}
+
+
+def test_a_command_refuses_a_target_that_is_no_finite_angle_and_sends_nothing() -> None:
+    with pytest.raises(ValueError, match="finite angle"):
+        CAL.goal_ticks({"index_flexion": 0.1, "thumb_flexion": math.nan})
+    with pytest.raises(KeyError):
+        CAL.goal_ticks({"elbow": 0.1})
+
+
+def test_a_clamped_angle_at_a_limit_is_what_min_and_max_return() -> None:
+    """At a limit the angle itself comes back, as min/max return it: -0.0 stays -0.0, an int
+    stays an int (the ticks are the same either way)."""
+    joint = JointCalibration(lower_rad=0.0, upper_rad=1.0)
+    for angle in (-0.0, 0, 1, 1.0, 0.0):
+        assert repr(joint.clamp(angle)) == repr(min(max(angle, 0.0), 1.0))

@@ -701,6 +701,59 @@ def test_an_update_skipped_as_unchanged_leaves_what_the_full_update_leaves(
         assert fast.registers.memory == full.registers.memory
 
 
+def _reference_update(fw: ActuatorFirmware, reading: ServoReading, dt: float) -> None:
+    """The update's rules with min/max as the module docstring states them (never skipped)."""
+    regs, mem = fw.registers, fw.registers.memory
+    position, speed, current, temperature = reading
+    speed = min(max(speed, -(1 << 15)), (1 << 15) - 1)
+    current = min(max(current, -(1 << 15)), (1 << 15) - 1)
+    regs.set("present_position", min(max(position, 0), 0xFFFF))
+    regs.set("present_speed", speed)
+    regs.set("present_current", current)
+    regs.set("present_temperature", min(max(temperature, 0), 255))
+    regs.set("moving", int(speed != 0))
+    cap = regs.get("current_limit") * regs.get("torque_limit") / 1023
+    saturated = regs.get("torque_enable") and abs(current) >= 0.95 * cap
+    rate = 100.0 if saturated else -25.0
+    fw._overload = min(max(fw._overload + rate * dt, 0.0), 255.0)
+    regs.set("overload_value", int(fw._overload))
+    faults = 0
+    if fw._overload >= regs.get("overload_threshold"):
+        faults |= HardwareFault.OVERLOAD
+    if temperature >= regs.get("temperature_limit"):
+        faults |= HardwareFault.OVERHEATING
+    if not regs.get("min_voltage_limit") <= mem[42] <= regs.get("max_voltage_limit"):
+        faults |= HardwareFault.INPUT_VOLTAGE
+    faults &= regs.get("shutdown")
+    if faults:
+        fw.raise_alert(faults)
+
+
+_WILD = st.builds(ServoReading, st.integers(-10, 70000), st.integers(-40000, 40000),
+                  st.integers(-40000, 40000), st.integers(-5, 300))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(_READINGS | _WILD, st.none() | _WRITES,
+                          st.sampled_from([0.0, -0.0, 0.01, 0.5, 10.0, math.inf])),
+                min_size=1, max_size=30))
+def test_the_update_is_its_rules_with_min_and_max(
+    steps: list[tuple[ServoReading, tuple[int, bytes] | None, float]],
+) -> None:
+    """Readings beyond what the registers hold are clamped, the overload count too, exactly."""
+    fast, reference = _actuator(), _actuator()
+    for reading, write, dt in steps:
+        for fw in (fast, reference):
+            if write is not None:
+                fw.write(*write)
+        fast._settled_reading = None  # the full update every time (the skip: the test above)
+        fast.update(reading, dt)
+        _reference_update(reference, reading, dt)
+        assert fast.registers.memory == reference.registers.memory
+        assert math.copysign(1.0, fast._overload) == math.copysign(1.0, reference._overload)
+        assert fast._overload == reference._overload
+
+
 def test_a_limit_lowered_under_a_steady_reading_trips_at_the_next_update() -> None:
     fw = _actuator()
     hot = ServoReading(100, 0, 0, 60)

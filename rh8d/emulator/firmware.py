@@ -575,21 +575,32 @@ class ActuatorFirmware(Firmware):
             mem = self.registers.memory
             if reading == self._settled_reading and mem == self._settled_memory:
                 return
+            # Clamped into what each register holds (comparisons, not min/max: a call each).
             position, speed, current, temperature = reading
-            speed = min(max(speed, -_INT16), _INT16 - 1)
-            current = min(max(current, -_INT16), _INT16 - 1)
+            if not -_INT16 <= speed < _INT16:
+                speed = -_INT16 if speed < 0 else _INT16 - 1
+            if not -_INT16 <= current < _INT16:
+                current = -_INT16 if current < 0 else _INT16 - 1
+            if not 0 <= position <= 0xFFFF:
+                position = 0 if position < 0 else 0xFFFF
             a = _A
-            _POSITION_SPEED.pack_into(mem, a.present_position, min(max(position, 0), 0xFFFF), speed)
+            _POSITION_SPEED.pack_into(mem, a.present_position, position, speed)
             _S16.pack_into(mem, a.present_current, current)
-            mem[a.present_temperature] = min(max(temperature, 0), 255)
+            mem[a.present_temperature] = temperature if 0 <= temperature <= 255 else \
+                (0 if temperature < 0 else 255)
             mem[a.moving] = speed != 0
             (torque_limit,) = _U16.unpack_from(mem, a.torque_limit)
             (current_limit,) = _U16.unpack_from(mem, a.current_limit)
             cap = current_limit * torque_limit / TORQUE_LIMIT_FULL
             saturated = mem[a.torque_enable] and abs(current) >= _SATURATED * cap
             rate = _OVERLOAD_RISE_PER_S if saturated else -_OVERLOAD_FALL_PER_S
-            self._overload = min(max(self._overload + rate * dt, 0.0), 255.0)
-            mem[a.overload_value] = int(self._overload)
+            overload = self._overload + rate * dt  # min(max(x, 0.0), 255.0), NaN and -0.0 kept
+            if overload < 0.0:
+                overload = 0.0
+            if overload > 255.0:
+                overload = 255.0
+            self._overload = overload
+            mem[a.overload_value] = int(overload)
             faults = 0
             if self._overload >= mem[a.overload_threshold]:
                 faults |= HardwareFault.OVERLOAD
