@@ -2,19 +2,26 @@
 
 Run: ``.venv/bin/python bench/bench_physics.py [--runs N] [--sim-seconds S]``.
 
-Cases, each timed over several runs (median and spread printed). The first four run on
+Cases, each timed over several runs (median and spread printed). The first five run on
 the same world, the 380 g bottle held 10 cm over the table in a firm tripod grasp
-(contacts, elliptic cones and noslip at work), interleaved run by run and timed in this
-thread's CPU time, so their ratios hold on a busy machine:
+(contacts, elliptic cones and noslip at work):
 
 * ``bare mj_step, bottle held``: ``mujoco.mj_step`` alone, one call of ten steps a 20 ms
   sensor frame: the reference the others are divided by;
 * ``physics alone, bottle held``: :meth:`World.step` frame by frame plus one pad-force
   read per frame (what ``bench_full_stack.py`` calls physics alone);
-* ``physics + frame ramps``: the same, each frame also ramping the eight actuator targets
-  and the flange pose over the frame, as the servo plant and the arm script do in a run;
-* ``pad forces``: one :meth:`World.pad_forces` read after each frame's steps, fresh
-  (printed as microseconds per read);
+* ``physics + ramps, arm moving``: the same, each frame also ramping the eight actuator
+  targets and the flange pose over the frame to new values, as the servo plant and the arm
+  script do in a run;
+* ``physics + ramps, arm held``: the same with the flange commanded to the same pose every
+  frame, as the arm script does while it holds;
+* ``pad forces``: one :meth:`World.pad_forces` read after a frame's steps, fresh
+  (printed as microseconds per read).
+
+They take turns in slices of a few frames, each timed in this thread's CPU time, so their
+ratios hold while the machine's speed changes under other jobs. The others are timed in
+wall time, run after run:
+
 * ``physics, hand free``: the world stepping with the hand open in the air (no contacts);
 * ``simulation frames, no host``: :class:`Simulation` at full speed, so also the virtual
   servos and the FTS3 board's line per frame, but no driver or controller on the ports;
@@ -62,18 +69,18 @@ def realtime_factor(run: Callable[[float], None], sim_seconds: float) -> float:
     return sim_seconds / (time.perf_counter() - start)
 
 
-def cpu_factor(run: Callable[[int], None], frames: int) -> float:
-    """Simulated seconds per CPU second of this thread for ``run(frames)``."""
-    start = time.thread_time()
-    run(frames)
-    return frames * FRAME_STEPS * TIMESTEP_S / (time.thread_time() - start)
+#: Frames per slice: the cases take turns slice by slice, so a change of the machine's
+#: speed (other jobs on the cores) falls on all of them alike.
+SLICE_FRAMES = 5
 
 
 def physics_cases(world: World) -> dict[str, Callable[[int], None]]:
-    """The frame loops timed against bare ``mj_step`` on ``world``: each runs ``frames``."""
+    """The frame loops timed against bare ``mj_step`` on ``world``: each runs ``frames``
+    (a frame index goes on from call to call, so the wiggles alternate)."""
     m, d = world.model, world.data
     targets, flange = world.actuator_targets(), world.flange_target()
     frame_s = FRAME_STEPS * TIMESTEP_S
+    count = [0]
 
     def bare(frames: int) -> None:
         for _ in range(frames):
@@ -84,52 +91,55 @@ def physics_cases(world: World) -> dict[str, Callable[[int], None]]:
             world.step(FRAME_STEPS)
             world.pad_forces()
 
-    def ramped(frames: int) -> None:
-        for i in range(frames):
-            wiggle = 1e-4 if i % 2 else -1e-4  # a new target every frame, as a host writes
+    def ramped(frames: int, moving: bool) -> None:
+        for _ in range(frames):
+            count[0] += 1
+            wiggle = 1e-4 if count[0] % 2 else -1e-4  # a new target every frame, as a host
             world.set_actuator_targets(targets + wiggle, ramp_s=frame_s)
-            world.set_flange_pose(flange.pos + np.array([0.0, 0.0, wiggle * 0.1]), flange.quat,
-                                  ramp_s=frame_s)
+            world.set_flange_pose(flange.pos + np.array([0.0, 0.0, wiggle * 0.1 * moving]),
+                                  flange.quat, ramp_s=frame_s)
             world.step(FRAME_STEPS)
             world.pad_forces()
-        world.set_actuator_targets(targets)
-        world.set_flange_pose(flange.pos, flange.quat)
 
     return {"bare mj_step, bottle held": bare, "physics alone, bottle held": alone,
-            "physics + frame ramps": ramped}
-
-
-def time_pad_forces(world: World, frames: int) -> float:
-    """Microseconds of CPU per fresh :meth:`World.pad_forces` read (the frame's steps first)."""
-    spent = 0.0
-    for _ in range(frames):
-        world.step(FRAME_STEPS)
-        start = time.thread_time()
-        world.pad_forces()
-        spent += time.thread_time() - start
-    return spent / frames * 1e6
+            "physics + ramps, arm moving": lambda frames: ramped(frames, True),
+            "physics + ramps, arm held": lambda frames: ramped(frames, False)}
 
 
 def compare_physics(world: World, runs: int, sim_seconds: float) -> None:
-    """Time the physics cases interleaved, each run in alternating order, and print them
-    with their speed relative to bare ``mj_step`` (median of the per-run ratios)."""
+    """Time the physics cases taking turns slice by slice, and print each one's speed, its
+    ratio to bare ``mj_step`` (the median of the runs' ratios) and its cost per frame, and
+    the cost of one fresh pad-force read (timed in the same turns)."""
     cases = physics_cases(world)
-    frames = round(sim_seconds / (FRAME_STEPS * TIMESTEP_S))
+    frame_s = FRAME_STEPS * TIMESTEP_S
+    slices = max(1, round(sim_seconds / frame_s / SLICE_FRAMES))
     for run in cases.values():
-        run(10)  # warm up
+        run(SLICE_FRAMES)  # warm up
     factors: dict[str, list[float]] = {name: [] for name in cases}
     pads: list[float] = []
-    for r in range(runs):
-        names = list(cases) if r % 2 == 0 else list(reversed(cases))
+    names = list(cases)
+    for _ in range(runs):
+        spent = dict.fromkeys(names, 0.0)
+        pad_spent = 0.0
+        for k in range(slices):
+            for name in names[k % len(names):] + names[:k % len(names)]:
+                start = time.thread_time()
+                cases[name](SLICE_FRAMES)
+                spent[name] += time.thread_time() - start
+            world.step(FRAME_STEPS)
+            start = time.thread_time()
+            world.pad_forces()
+            pad_spent += time.thread_time() - start
         for name in names:
-            factors[name].append(cpu_factor(cases[name], frames))
-        pads.append(time_pad_forces(world, frames // 4))
+            factors[name].append(slices * SLICE_FRAMES * frame_s / spent[name])
+        pads.append(pad_spent / slices * 1e6)
+    world.set_actuator_targets(world.actuator_targets())
     bare = factors["bare mj_step, bottle held"]
-    print(f"{'case (CPU time, interleaved)':32s} {'median':>10s} {'min':>8s} {'max':>8s} "
+    print(f"{'case (CPU time, taking turns)':32s} {'median':>10s} {'min':>8s} {'max':>8s} "
           f"{'x bare':>7s} {'us/frame':>9s}")
     for name, values in factors.items():
         ratio = statistics.median(v / b for v, b in zip(values, bare, strict=True))
-        per_frame = FRAME_STEPS * TIMESTEP_S / statistics.median(values) * 1e6
+        per_frame = frame_s / statistics.median(values) * 1e6
         print(f"{name:32s} {statistics.median(values):9.1f}x {min(values):7.1f}x "
               f"{max(values):7.1f}x {ratio:7.3f} {per_frame:9.0f}")
     print(f"{'pad forces, one fresh read':32s} {statistics.median(pads):9.1f} us "
