@@ -102,7 +102,10 @@ def cause(row: Row) -> Cause | None:
         peak = f"peak {_number(row, 'peak_normal_n'):.2f} N"
         limit = f" > limit {spec.crush_limit_n:g} N" if spec is not None else ""
         return Cause(CRUSHED, f"crushed ({peak}{limit})")
-    rose = _flag(row, "lifted") or _number(row, "lift_mm") > LIFTED_MM
+    # A dropped run is never "lifted" in the outcome, so its lift height tells whether it
+    # rose with the hand; a run not dropped rose only if the outcome says lifted.
+    rose = _flag(row, "lifted") or (_flag(row, "dropped")
+                                    and _number(row, "lift_mm") > LIFTED_MM)
     if not rose:
         if _flag(row, "dropped"):
             return Cause(DROPPED_IN_LIFT, DROPPED_IN_LIFT)
