@@ -260,8 +260,12 @@ def _frame(id: int, body: bytes) -> bytes:
     length = len(stuffed) + 2
     if length > 0xFFFF:
         raise ProtocolError(f"packet of {length} bytes exceeds the 16-bit length field")
-    head = HEADER + bytes((id, length & 0xFF, length >> 8)) + stuffed
-    return head + crc16(head).to_bytes(2, "little")
+    head = _PREFIX.pack(HEADER, id, length) + stuffed
+    return head + _CRC.pack(crc16(head))
+
+
+_PREFIX = struct.Struct(f"<{len(HEADER)}sBH")  # header, id, length
+_CRC = struct.Struct("<H")
 
 
 def encode_instruction(id: int, instruction: Instruction, params: bytes = b"") -> bytes:

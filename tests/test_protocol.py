@@ -679,9 +679,15 @@ def test_robotis_reads_our_status_packets(
     robotis: tuple[Any, Any, PtyEndpoint], id: int, error: int, params: bytes
 ) -> None:
     handler, port, device = robotis
+    frame = p.encode_status(id, error, params)
+    # ROBOTIS's removeStuffing compacts the packet in place and looks back into what it has
+    # already moved, so after a stuffed FF FF FD some payloads lose a byte (e.g. FF FF FD
+    # FF FD FD); what its own unstuffing cannot read is left out. Ours reads them all.
+    assume(handler.removeStuffing(list(frame))[9 : 9 + len(params)] == list(params))
+    assert only_packet(frame) == StatusPacket(id, error, params)
     handler.readTx(port, id, 30, len(params))
     assert sent_by_robotis(device, port) == p.encode_read(id, 30, len(params))
-    device.write(p.encode_status(id, error, params))
+    device.write(frame)
     data, result, received_error = handler.readRx(port, id, len(params))
     assert result == dynamixel_sdk.COMM_SUCCESS
     assert (bytes(data), received_error) == (params, error)

@@ -75,8 +75,8 @@ import struct
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
 from dataclasses import fields as dataclass_fields
+from dataclasses import replace
 from typing import NamedTuple
 
 from rh8d.calibration import DEFAULT_CURRENT_LIMIT_MA
@@ -169,8 +169,7 @@ MAIN_BOARD_DEFAULTS: Mapping[str, int] = {
 }
 
 
-@dataclass(frozen=True, slots=True)
-class Reply:
+class Reply(NamedTuple):
     """A status reply before framing: ERR byte (alert bit included) and parameters."""
 
     error: int
@@ -304,6 +303,9 @@ class Firmware:
         self.id = id
         self._registered: tuple[int, bytes] | None = None
         self._write_plans: dict[tuple[int, int], _WritePlan] = {}
+        level = self.registers.fields["status_return_level"]
+        assert level.size == 1 and not level.signed  # read as one byte below
+        self._return_level = level.address
         #: How long the device stays deaf after a REBOOT (0: back at once), seconds.
         self.boot_s = 0.0
         self._booted_at = 0.0  # time.monotonic() when the last restart ends
@@ -320,11 +322,10 @@ class Firmware:
 
     def answers(self, instruction: int) -> bool:
         """Whether the status return level (16) lets this instruction be answered."""
-        level = self.registers.get("status_return_level")
-        if instruction == Instruction.PING:
+        if instruction == _PING:
             return True
-        reads = (Instruction.READ, Instruction.SYNC_READ, Instruction.BULK_READ)
-        return level >= 2 or (level == 1 and instruction in reads)
+        level = self.registers.memory[self._return_level]
+        return level >= 2 or (level == 1 and instruction in _READS)
 
     def hardware_error(self) -> int:
         """Register 47 (the main board has none: always 0)."""
@@ -378,7 +379,8 @@ class Firmware:
         """READ, and one device's part of SYNC_READ and BULK_READ (see the module docstring:
         a block must start and end on a register; the undefined bytes inside it read 0)."""
         with self.registers.lock:
-            return self.status(*self._read(address, length))
+            code, data = self._read(address, length)
+            return Reply(code | (ALERT_BIT if self.hardware_error() else 0), data)
 
     def _read(self, address: int, length: int) -> tuple[int, bytes]:
         regs = self.registers
@@ -487,7 +489,7 @@ class ActuatorFirmware(Firmware):
         self._error = fields["hardware_error"].address
         self._torque = fields["torque_enable"].address
         self._current_limit = fields["current_limit"].address
-        self._command_key: tuple[int, ...] = ()
+        self._command_key: tuple[bytearray, int, bytearray] | None = None
         self._command = ServoCommand(0, 0, False, 0, 0)
         self._settled_reading: ServoReading | None = None
         self._settled_memory = b""
@@ -554,13 +556,13 @@ class ActuatorFirmware(Firmware):
         """The goal registers for the plant (the same object while they do not change)."""
         with self.registers.lock:
             mem = self.registers.memory
-            key = (*_GOAL_BLOCK.unpack_from(mem, self._goal), mem[self._torque],
-                   *_U16.unpack_from(mem, self._current_limit))
-            if key != self._command_key:
-                goal, speed, torque_limit, torque, current_limit = key
+            goal, current_limit = self._goal, self._current_limit
+            key = (mem[goal : goal + 6], mem[self._torque], mem[current_limit : current_limit + 2])
+            if key != self._command_key:  # the registers' bytes changed: decode them
                 self._command_key = key
-                self._command = ServoCommand(goal, speed, bool(torque), torque_limit,
-                                             current_limit)
+                goal, speed, torque_limit = _GOAL_BLOCK.unpack_from(mem, goal)
+                self._command = ServoCommand(goal, speed, bool(mem[self._torque]), torque_limit,
+                                             *_U16.unpack_from(mem, current_limit))
             return self._command
 
     def update(self, reading: ServoReading, dt: float) -> None:
@@ -650,6 +652,8 @@ class _Addresses:
 
 
 _A = _Addresses(ACTUATOR_REGISTERS)
+_PING = int(Instruction.PING)
+_READS = frozenset(map(int, (Instruction.READ, Instruction.SYNC_READ, Instruction.BULK_READ)))
 _U16 = struct.Struct("<H")
 _S16 = struct.Struct("<h")
 _POSITION_SPEED = struct.Struct("<Hh")
