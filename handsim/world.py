@@ -196,6 +196,7 @@ class World:
         self._base_xpos: FloatArray = d.xpos[base]
         self._base_xquat: FloatArray = d.xquat[base]
         self._base_rot: FloatArray = d.xmat[base].reshape(3, 3)
+        self._gravity: FloatArray = m.opt.gravity
         self._wrench = np.zeros(6)
         # The pad forces of the state after the last step or reset, once computed: the
         # sensor board and the recorder both read them each frame.
@@ -298,6 +299,7 @@ class World:
         """``n`` single steps, each after the person's force (with a ``hold``) and every
         ramp's next row are written; the ramps that run out are dropped."""
         m, d, step = self.model, self.data, mujoco.mj_step
+        target, cap = ([], 0.0) if hold is None else (hold[0].tolist(), hold[1])
         # Rows that only repeat what the view holds now write nothing (a held flange).
         writes = [(view, rows) for r in ramps for view, all_rows in r.columns
                   if (rows := all_rows[r.done:r.done + n]).tobytes()
@@ -312,7 +314,7 @@ class World:
         else:
             for i in range(n):
                 if hold is not None:
-                    self._apply_person_hold(*hold)
+                    self._apply_person_hold(target, cap)
                 for view, rows in writes:
                     if i < len(rows):
                         view[:] = rows[i]
@@ -582,26 +584,38 @@ class World:
         """The force the person applies now, N (world)."""
         return self._xfrc[:3].copy()
 
-    def _apply_person_hold(self, target: FloatArray, cap: float) -> None:
-        """The held object's spring-damper force and upright torque for the coming step."""
-        weight = -self.object_mass() * self.model.opt.gravity
-        force = (weight + _PERSON_STIFFNESS * (target - self._obj_pos)
-                 - _PERSON_DAMPING * self._obj_vel)
-        norm = _norm(force)
+    def _apply_person_hold(self, target: list[float], cap: float) -> None:
+        """The held object's spring-damper force and upright torque for the coming step.
+
+        In floats, numpy's operations in numpy's order: the norms are ``np.linalg.norm``'s
+        dot of three (0.0 plus the squares in order), the spin is numpy's product.
+        """
+        mass = self.object_mass()
+        p0, p1, p2 = self._obj_pos.tolist()
+        v0, v1, v2 = self._obj_vel.tolist()
+        g0, g1, g2 = self._gravity.tolist()
+        k, c = _PERSON_STIFFNESS, _PERSON_DAMPING
+        f0 = -mass * g0 + k * (target[0] - p0) - c * v0
+        f1 = -mass * g1 + k * (target[1] - p1) - c * v1
+        f2 = -mass * g2 + k * (target[2] - p2) - c * v2
+        norm = math.sqrt(0.0 + f0 * f0 + f1 * f1 + f2 * f2)
         if norm > cap:
-            force = force * (cap / norm)
+            scale = cap / norm
+            f0, f1, f2 = f0 * scale, f1 * scale, f2 * scale
         rot = self._obj_rot
-        spin = rot @ self._obj_spin  # world frame
+        s0, s1, s2 = (rot @ self._obj_spin).tolist()  # world frame
         # The object's axis cross world z, as np.cross computes it (same products, same order).
-        a0, a1, a2 = rot[0, 2], rot[1, 2], rot[2, 2]
-        tilt = np.array((a1 * 1.0 - a2 * 0.0, a2 * 0.0 - a0 * 1.0, a0 * 0.0 - a1 * 0.0))
-        torque = _PERSON_TILT_STIFFNESS * tilt - _PERSON_TILT_DAMPING * spin
+        a0, a1, a2 = rot[:, 2].tolist()
+        k, c = _PERSON_TILT_STIFFNESS, _PERSON_TILT_DAMPING
+        q0 = k * (a1 * 1.0 - a2 * 0.0) - c * s0
+        q1 = k * (a2 * 0.0 - a0 * 1.0) - c * s1
+        q2 = k * (a0 * 0.0 - a1 * 0.0) - c * s2
         limit = cap * _PERSON_GRIP_M
-        size = _norm(torque)
+        size = math.sqrt(0.0 + q0 * q0 + q1 * q1 + q2 * q2)
         if size > limit:
-            torque = torque * (limit / size)
-        self._xfrc[:3] = force
-        self._xfrc[3:] = torque
+            scale = limit / size
+            q0, q1, q2 = q0 * scale, q1 * scale, q2 * scale
+        self._xfrc[:] = (f0, f1, f2, q0, q1, q2)
 
     def pad_forces(self) -> FloatArray:
         """The contact force on each pad (5, 3) N, in its pad frame (x = outward normal).
