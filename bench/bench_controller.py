@@ -4,9 +4,11 @@ Run: ``.venv/bin/python bench/bench_controller.py [--steps N] [--cycles N]``.
 
 ``step``: the pure law on a typical tripod frame (median, p99, spread over many calls).
 Cycle parts: decompose, forward kinematics, posture decode, run log write, each alone.
-Whole cycle: a :class:`controller.GraspLoop` on the virtual hand through real ptys
-(FTS3 board at 50 Hz, servo bus without pacing), frame in to SYNC_WRITE out, as this
-thread's CPU time per cycle and as wall-clock latency from frame arrival. Targets:
+Whole cycle: a :class:`controller.GraspLoop` on the virtual hand (FTS3 board at 50 Hz,
+servo bus without pacing), frame in to SYNC_WRITE out, as this thread's CPU time per cycle
+and as wall-clock latency from frame arrival, on each transport: ``memory`` (in process:
+the emulated servos answer in this thread, so their firmware's work is in the figure) and
+``pty`` (the servos in their own thread; this thread's system calls are in it). Targets:
 step < 20 us median; cycle < 2 ms CPU median (room for a 500 Hz stream).
 """
 
@@ -37,6 +39,7 @@ from controller import (
 from controller.runlog import RunLogWriter
 from handsim import VirtualHand
 from rh8d.hand import RH8D
+from seriallink.endpoint import TRANSPORTS, Transport
 from synergy.decoder import PostureDecoder
 from synergy.kinematics import fingertip_frames
 
@@ -108,26 +111,32 @@ def bench_parts(n: int) -> None:
             lambda: log.write(1.0, next(fresh), cmd, sent), n // 4, batch=250))
 
 
-def bench_cycle(cycles: int, runs: int) -> None:
-    cpu: dict[bool, list[float]] = {False: [], True: []}
-    with VirtualHand(paced=False) as hand, tempfile.TemporaryDirectory() as tmp:
-        assert hand.sensor_port is not None and hand.board is not None
-        hand.board.set_force_source(np.array([[-1.0, 0.1, 0.0]] * 3 + [[np.nan] * 3] * 2))
-        with RH8D.open(hand.control_port) as rh8d, fts3.FTS3(hand.sensor_port) as sensors:
-            for run in range(runs):  # alternating, so a busy spell hits both cases alike
-                for log in (None, Path(tmp) / f"run{run}.mcap"):
-                    loop = GraspLoop(rh8d, sensors, PostureDecoder.load(), FixedArmPose(),
-                                     log=log)
-                    loop.grasp("tripod")
-                    with loop:
-                        stats = loop.run(max_cycles=cycles)
-                    cpu[log is not None].append(stats.cpu_median_s)
-                    print(f"whole cycle ({'with' if log else 'no'} MCAP log): "
-                          f"{stats.summary()}")
-    for logged, medians in cpu.items():
+def bench_cycle(cycles: int, runs: int, transports: tuple[Transport, ...]) -> None:
+    cpu: dict[tuple[Transport, bool], list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for run in range(runs):  # alternating, so a busy spell hits every case alike
+            for transport in transports:
+                with VirtualHand(paced=False, transport=transport) as hand:
+                    assert hand.sensor_port is not None and hand.board is not None
+                    hand.board.set_force_source(
+                        np.array([[-1.0, 0.1, 0.0]] * 3 + [[np.nan] * 3] * 2))
+                    with RH8D.open(hand.control_port) as rh8d, \
+                            fts3.FTS3(hand.sensor_port) as sensors:
+                        for log in (None, Path(tmp) / f"run{run}.mcap"):
+                            loop = GraspLoop(rh8d, sensors, PostureDecoder.load(),
+                                             FixedArmPose(), log=log)
+                            loop.grasp("tripod")
+                            with loop:
+                                stats = loop.run(max_cycles=cycles)
+                            cpu.setdefault((transport, log is not None), []).append(
+                                stats.cpu_median_s)
+                            print(f"whole cycle ({transport}, {'with' if log else 'no'} MCAP "
+                                  f"log): {stats.summary()}")
+    for (transport, logged), medians in cpu.items():
         us = sorted(m * 1e6 for m in medians)
-        print(f"whole cycle CPU, {'with' if logged else 'no'} MCAP log: median of {runs} runs' "
-              f"medians {statistics.median(us):.0f} us, min..max {us[0]:.0f}..{us[-1]:.0f} us")
+        print(f"whole cycle CPU ({transport}), {'with' if logged else 'no'} MCAP log: median "
+              f"of {runs} runs' medians {statistics.median(us):.0f} us, "
+              f"min..max {us[0]:.0f}..{us[-1]:.0f} us")
 
 
 def main() -> None:
@@ -135,9 +144,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20_000, help="law steps to time")
     parser.add_argument("--cycles", type=int, default=250, help="loop cycles (50 Hz frames)")
     parser.add_argument("--runs", type=int, default=3, help="whole-cycle runs per case")
+    parser.add_argument("--transport", choices=(*TRANSPORTS, "both"), default="both",
+                        help="the hand's transport for the whole cycle (default: both)")
     args = parser.parse_args()
     bench_parts(args.steps)
-    bench_cycle(args.cycles, args.runs)
+    transports = TRANSPORTS if args.transport == "both" else (args.transport,)
+    bench_cycle(args.cycles, args.runs, transports)
 
 
 if __name__ == "__main__":

@@ -621,13 +621,19 @@ def _reference_write_check(fw: Firmware, address: int, data: bytes) -> int:
 
 
 _BYTE = st.integers(0, 255)
+#: One to three registers' worth of values at and around their ranges' and limits' edges.
+_EDGE = st.sampled_from([0, 1, 2, 100, 254, 255, 1023, 1024, 2048, 4095, 4096, 0xFFFF])
+_BOUNDARY_VALUES = st.one_of(
+    _EDGE.map(lambda v: bytes([v & 0xFF])),
+    st.lists(_EDGE, min_size=1, max_size=3).map(lambda vs: b"".join(u16(v) for v in vs)))
 
 
 @settings(max_examples=400, deadline=None)
 @given(board=st.booleans(), torque=st.booleans(),
        limits=st.tuples(st.integers(0, 4095), st.integers(0, 4095)),
-       writes=st.lists(st.tuples(st.integers(0, 110), st.binary(min_size=1, max_size=12)
-                                 | st.sampled_from([u16(v) for v in (0, 100, 2048, 4095, 4096)])),
+       writes=st.lists(st.tuples(st.sampled_from([5, 6, 8, 11, 16, 24, 30, 32, 34, 47, 66, 71])
+                                 | st.integers(0, 110),
+                                 st.binary(min_size=1, max_size=12) | _BOUNDARY_VALUES),
                        min_size=1, max_size=6))
 def test_the_planned_write_check_is_the_register_by_register_rule(
     board: bool, torque: bool, limits: tuple[int, int], writes: list[tuple[int, bytes]]
@@ -644,6 +650,25 @@ def test_the_planned_write_check_is_the_register_by_register_rule(
             assert fw.write(address, data) == want
             if want:
                 assert bytes(fw.registers.memory) == before
+
+
+@pytest.mark.parametrize("torque", [0, 1])
+@pytest.mark.parametrize(("address", "values"), [
+    (30, (100, 0)), (30, (100, 1023)), (30, (100, 1024)), (30, (1999, 5)), (30, (2001, 5)),
+    (30, (99, 5)), (30, (4096, 0)), (30, (100, 0, 1023)), (30, (100, 0, 1024)), (30, (2001,)),
+    (30, (2001, 0, 5)), (30, (99, 0, 5)),
+    (32, (1023,)), (32, (1024,)), (32, (0, 1023)), (24, (1,)), (71, (40000,))])
+def test_the_goal_writes_edges_are_the_register_by_register_rule(
+    torque: int, address: int, values: tuple[int, ...]
+) -> None:
+    """Goal 100..2000 allowed by the angle limits, speed 0..1023, torque limit 0..1023."""
+    fw = _actuator()
+    fw.registers.write(6, 2, 100)
+    fw.registers.write(8, 2, 2000)
+    fw.registers.write(24, 1, torque)
+    data = b"".join(u16(v) for v in values) if address != 24 else bytes(values)
+    want = _reference_write_check(fw, address, data)
+    assert fw.write(address, data) == want
 
 
 @pytest.mark.parametrize(("address", "size", "value"),

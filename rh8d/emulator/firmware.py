@@ -247,18 +247,75 @@ def _codec(register: Register) -> struct.Struct:
 _Limit = tuple[Callable[..., tuple[int, ...]], int, Callable[..., tuple[int, ...]], int]
 
 
+#: The value checks of a write: its covered registers' verdict (0, DATA_RANGE, DATA_LIMIT)
+#: on the table's memory and the data.
+_ValueCheck = Callable[[bytearray, bytes], int]
+
+
+def _refused(memory: bytearray, data: bytes) -> int:
+    """The value check of a write refused before its values (never called)."""
+    raise AssertionError("a refused write has no values to check")
+
+
 class _WritePlan(NamedTuple):
     """The parts of the write checks that depend only on where a write lands and how long it
     is, worked out once per (address, size): ``access`` (ACCESS if it is off the table or
     touches a byte that is read-only or no register's, else 0), whether it starts in the
-    EEPROM, ``partial`` (DATA_LENGTH if it covers part of a register, else 0), and the
-    covered registers' values in one unpack with each one's (low, high, limit registers)."""
+    EEPROM, ``partial`` (DATA_LENGTH if it covers part of a register, else 0), and the check
+    of the covered registers' values."""
 
     access: int
     eeprom: bool
     partial: int
-    unpack: Callable[[bytes], tuple[int, ...]] = tuple
-    checks: tuple[tuple[int, int, _Limit | None], ...] = ()
+    values: _ValueCheck = _refused
+
+
+def _value_check(unpack: Callable[[bytes], tuple[int, ...]],
+                 checks: tuple[tuple[int, int, _Limit | None], ...]) -> _ValueCheck:
+    """The covered registers' checks in order, each its range then its limit registers: one
+    unpack, then a comparison per register (written out for one and two registers, the
+    usual writes, as a loop for more)."""
+    def within(memory: bytearray, value: int, limit: _Limit | None) -> bool:
+        if limit is None:
+            return True
+        low_limit, low_at, high_limit, high_at = limit
+        return bool(low_limit(memory, low_at)[0] <= value <= high_limit(memory, high_at)[0])
+
+    if len(checks) == 1:
+        ((low, high, limit),) = checks
+
+        def one(memory: bytearray, data: bytes) -> int:
+            (value,) = unpack(data)
+            if not low <= value <= high:
+                return StatusError.DATA_RANGE
+            return 0 if within(memory, value, limit) else StatusError.DATA_LIMIT
+        return one
+
+    if len(checks) == 2 and checks[1][2] is None:  # the goal write: a limit on the first only
+        (low0, high0, limit0), (low1, high1, _) = checks
+        floor, floor_at, ceiling, ceiling_at = limit0 if limit0 is not None else \
+            (None, 0, None, 0)
+
+        def two(memory: bytearray, data: bytes) -> int:
+            value0, value1 = unpack(data)
+            if not low0 <= value0 <= high0:
+                return StatusError.DATA_RANGE
+            if floor is not None and ceiling is not None and not \
+                    floor(memory, floor_at)[0] <= value0 <= ceiling(memory, ceiling_at)[0]:
+                return StatusError.DATA_LIMIT
+            if not low1 <= value1 <= high1:
+                return StatusError.DATA_RANGE
+            return 0
+        return two
+
+    def many(memory: bytearray, data: bytes) -> int:
+        for value, (low, high, limit) in zip(unpack(data), checks, strict=True):
+            if not low <= value <= high:
+                return StatusError.DATA_RANGE
+            if not within(memory, value, limit):
+                return StatusError.DATA_LIMIT
+        return 0
+    return many
 
 
 def _plan_write(regs: Registers, address: int, size: int) -> _WritePlan:
@@ -285,8 +342,9 @@ def _plan_write(regs: Registers, address: int, size: int) -> _WritePlan:
         low, high = (regs.fields[n] for n in LIMITED_BY[name])
         return _codec(low).unpack_from, low.address, _codec(high).unpack_from, high.address
 
-    return _WritePlan(0, eeprom, 0, struct.Struct("<" + "".join(map(_code, registers))).unpack,
-                      tuple((*f.range, limit(f.name)) for f in registers))
+    return _WritePlan(0, eeprom, 0, _value_check(
+        struct.Struct("<" + "".join(map(_code, registers))).unpack,
+        tuple((*f.range, limit(f.name)) for f in registers)))
 
 
 class Firmware:
@@ -308,12 +366,17 @@ class Firmware:
         self._return_level = level.address
         #: How long the device stays deaf after a REBOOT (0: back at once), seconds.
         self.boot_s = 0.0
-        self._booted_at = 0.0  # time.monotonic() when the last restart ends
+        self._booted_at = 0.0  # time.monotonic() when the last restart ends; 0: done
 
     @property
     def booting(self) -> bool:
         """Restarting after a REBOOT: the device neither hears nor answers the bus."""
-        return time.monotonic() < self._booted_at
+        if not self._booted_at:  # never restarted, or back since (asked for every packet)
+            return False
+        if time.monotonic() < self._booted_at:
+            return True
+        self._booted_at = 0.0
+        return False
 
     @property
     def return_delay_s(self) -> float:
@@ -402,22 +465,14 @@ class Firmware:
         if plan is None:
             plan = self._write_plans[address, len(data)] = _plan_write(self.registers, address,
                                                                        len(data))
-        access, eeprom, partial, unpack, checks = plan
+        access, eeprom, partial, check_values = plan
         if access:
             return access
         if eeprom and self._torque_enabled():
             return StatusError.ACCESS  # the EEPROM is locked while torque is on
         if partial:
             return partial
-        memory = self.registers.memory
-        for value, (low, high, limit) in zip(unpack(data), checks, strict=True):
-            if not low <= value <= high:
-                return StatusError.DATA_RANGE
-            if limit is not None:
-                low_limit, low_at, high_limit, high_at = limit
-                if not low_limit(memory, low_at)[0] <= value <= high_limit(memory, high_at)[0]:
-                    return StatusError.DATA_LIMIT
-        return 0
+        return check_values(self.registers.memory, data)
 
     def _torque_enabled(self) -> bool:
         """Whether torque is on (the main board has no torque: never)."""
