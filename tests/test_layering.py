@@ -28,10 +28,16 @@ LAYERS: dict[str, frozenset[str]] = {
     "handsim": frozenset({"rh8d", "rh8d.emulator", "rh8d.description", "fts3",
                           "fts3.emulator", "seriallink"}),
     "controller": frozenset({"rh8d", "rh8d.description", "fts3", "synergy", "seriallink"}),
+    # The Foxglove live view: the controller's and the hand's channels on a WebSocket server.
+    "viewer": frozenset({"controller", "handsim", "rh8d", "rh8d.description", "fts3",
+                         "synergy", "seriallink"}),
+    # The ROS 2 bridge: the hand, its fingertips and the controller on DDS topics.
+    "ros2bridge": frozenset({"controller", "handsim", "rh8d", "rh8d.description", "fts3",
+                             "synergy", "seriallink"}),
     # Scenarios, the sweep and its baselines, the bring-up check, the `rh8d` command.
-    "experiments": frozenset({"controller", "handsim", "rh8d", "rh8d.emulator",
-                              "rh8d.description", "fts3", "fts3.emulator", "synergy",
-                              "seriallink"}),
+    "experiments": frozenset({"viewer", "ros2bridge", "controller", "handsim", "rh8d",
+                              "rh8d.emulator", "rh8d.description", "fts3", "fts3.emulator",
+                              "synergy", "seriallink"}),
 }
 PACKAGES = sorted({layer.split(".")[0] for layer in LAYERS})
 
@@ -100,6 +106,10 @@ def test_rules_catch_a_violation() -> None:
     assert not _allowed("controller.loop", "experiments.baselines")
     assert not _allowed("seriallink.port", "rh8d.errors")
     assert not _allowed("seriallink.link", "fts3.driver")
+    assert not _allowed("controller.runlog", "viewer.server")
+    assert not _allowed("viewer.server", "experiments.rig")
+    assert not _allowed("ros2bridge.node", "experiments.rig")
+    assert not _allowed("handsim.world", "ros2bridge.node")
     assert not _allowed("fts3.driver", "rh8d.errors")
     assert _allowed("fts3.emulator", "fts3.codec")
     assert _allowed("handsim.cli", "handsim.hand")
