@@ -7,7 +7,9 @@ one object and the arm flange around the shipped hand).
 
 A model is a data file, as in MuJoCo Menagerie: ``python -m handsim.model --write``
 regenerates the shipped files from :mod:`rh8d.description`, ``--check`` fails when they
-differ, and a test does the same. Model choices, here because no datasheet gives them:
+differ, and a test does the same; ``rh8d export-model`` writes any one of them. Both
+writers are plain text and numpy: writing a model needs no MuJoCo. Model choices, here
+because no datasheet gives them:
 
 * **Coupling.** Each flexion actuator drives its finger's proximal joint; the medial and
   distal joints follow through stiff equality constraints in the proportional map of
@@ -25,6 +27,10 @@ differ, and a test does the same. Model choices, here because no datasheet gives
   friction priority and joint armature on the light finger links.
 * **Shapes.** Phalanges are capsules of the description's 8 mm radius; the palm is a box
   spanning the finger roots, the forearm a capsule (the description gives neither).
+* **Masses and inertias.** Each link's mass is the description's ``LINK_MASS`` (the public
+  URDF's), the base's the flange adapter's; its inertia is that of its one massive shape
+  filled uniformly with that mass (:func:`solid_inertia`), which is what MuJoCo computes
+  from the MJCF's geoms, so the URDF states the same numbers.
 * **Pads.** An 11 mm x 2 mm disc on each pad frame, its outer face 2 mm out along the
   pad normal (+x), so it protrudes 1 mm beyond the distal capsule; a site marks the pad
   frame.
@@ -47,17 +53,17 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
 from handsim.objects import ObjectSpec
-from handsim.rotations import Vec, quat_from_rpy
 from rh8d import description as desc
 from rh8d.calibration import TICK_MAX
 from rh8d.emulator.plant import NO_LOAD_SPEED_TICKS_S
 
 FloatArray = NDArray[np.float64]
+#: Any numeric vector the writers take: a sequence or an array.
+Vec = Sequence[float] | NDArray[np.float64]
 
 #: Where the shipped hand models live: ``rh8d_right.xml`` and ``rh8d_left.xml``.
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -101,6 +107,8 @@ JOINT_DAMPING = 0.002  # N m s/rad, bearing friction; the servos' damping is in 
 FOREARM_CAPSULE = (0.035, 0.03, 0.14)
 #: The flange adapter under the forearm (mass kg, radius m, half-thickness m): an assumption.
 FLANGE_ADAPTER = (0.05, 0.03, 0.01)
+#: The sphere that carries the wrist axis's mass (no collision shape), metres.
+WRIST_SPHERE_RADIUS = 0.015
 
 _SOLREF = "0.005 1"
 _SOLIMP = "0.95 0.99 0.001"
@@ -133,6 +141,25 @@ def _coordinate_inertia(actuator: str) -> float:
     coupling = desc.THUMB_COUPLING if actuator == "thumb_flexion" else desc.FINGER_COUPLING
     fingers = 2 if actuator == "ring_little_flexion" else 1
     return FINGER_ARMATURE * fingers * sum(c * c for c in coupling)
+
+
+def _mul_quat(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
+    """The Hamilton product ``a b`` of two (w, x, y, z) quaternions, its terms in the order
+    of MuJoCo's ``mju_mulQuat``, so the same bits without importing MuJoCo."""
+    return (a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
+
+
+def quat_from_rpy(rpy: Sequence[float]) -> tuple[float, float, float, float]:
+    """URDF roll-pitch-yaw (fixed axes x, y, z) as a (w, x, y, z) quaternion: the same
+    numbers as :func:`handsim.rotations.quat_from_rpy`, in plain Python."""
+    roll, pitch, yaw = (0.5 * float(a) for a in rpy)
+    qx = (math.cos(roll), math.sin(roll), 0.0, 0.0)
+    qy = (math.cos(pitch), 0.0, math.sin(pitch), 0.0)
+    qz = (math.cos(yaw), 0.0, 0.0, math.sin(yaw))
+    return _mul_quat(_mul_quat(qz, qy), qx)
 
 
 def _vec(values: Vec) -> str:
@@ -204,7 +231,8 @@ class _HandBuilder:
             return (f'{indent}<geom {hand} type="capsule" size="{radius:g}" '
                     f'fromto="0 0 {z0:g} 0 0 {z1:g}"/>')
         if link == "palm_axis":  # the wrist's mass, no shape of its own
-            return f'{indent}<geom class="ghost" mass="{mass:g}" type="sphere" size="0.015"/>'
+            return (f'{indent}<geom class="ghost" mass="{mass:g}" type="sphere" '
+                    f'size="{WRIST_SPHERE_RADIUS:g}"/>')
         if link == "palm":
             centre, extents = _palm_box(self.tree)
             return (f'{indent}<geom {hand} type="box" pos="{_vec(centre)}" '
@@ -365,19 +393,81 @@ def urdf_joint_name(joint: str) -> str:
     return dict(zip(ACTUATED_JOINTS, desc.ACTUATORS, strict=True)).get(joint, joint)
 
 
+def _axial_tensor(axis: Vec, axial: float, transverse: float) -> FloatArray:
+    """The inertia tensor of a solid of revolution about ``axis``: ``axial`` about the axis,
+    ``transverse`` about every axis through its centre across it."""
+    u = np.asarray(axis, dtype=float)
+    u = u / np.linalg.norm(u)
+    along = np.outer(u, u)
+    tensor: FloatArray = axial * along + transverse * (np.eye(3) - along)
+    return tensor
+
+
+def solid_inertia(kind: str, mass: float, dims: Vec, axis: Vec = (0.0, 0.0, 1.0),
+                  ) -> FloatArray:
+    """The inertia tensor (kg m^2, about the centre of mass) of a uniform solid of ``mass``.
+
+    ``kind`` and ``dims``: ``sphere`` (radius), ``box`` (half-extents along x, y, z),
+    ``cylinder`` (radius, length) and ``capsule`` (radius, length of its cylinder; a
+    hemisphere on each end), both about ``axis``. The textbook formulas; a capsule is its
+    cylinder plus the two hemispheres moved out by the parallel-axis theorem, the mass
+    shared in proportion to their volumes.
+    """
+    if kind == "sphere":
+        return np.eye(3) * (0.4 * mass * dims[0] ** 2)
+    if kind == "box":
+        x, y, z = (2.0 * float(d) for d in dims)
+        return np.diag([y * y + z * z, x * x + z * z, x * x + y * y]) * (mass / 12.0)
+    r, h = (float(d) for d in dims)
+    if kind == "cylinder":
+        return _axial_tensor(axis, mass * r * r / 2.0, mass * (3.0 * r * r + h * h) / 12.0)
+    if kind != "capsule":
+        raise ValueError(f"no inertia formula for a {kind!r}")
+    cylinder_volume, sphere_volume = math.pi * r * r * h, 4.0 / 3.0 * math.pi * r ** 3
+    mc = mass * cylinder_volume / (cylinder_volume + sphere_volume)
+    ms = mass - mc  # the two hemispheres: one sphere's mass
+    axial = mc * r * r / 2.0 + ms * 0.4 * r * r
+    transverse = (mc * (r * r / 4.0 + h * h / 12.0)
+                  + ms * (0.4 * r * r + h * h / 4.0 + 3.0 * h * r / 8.0))
+    return _axial_tensor(axis, axial, transverse)
+
+
 def _inertials(side: desc.Side) -> dict[str, tuple[float, FloatArray, FloatArray]]:
-    """Each body's mass, centre of mass and inertia tensor (about the centre, in the link
-    frame) as MuJoCo computes them from the MJCF's geoms, so both files carry the same."""
-    compiled = mujoco.MjModel.from_xml_string(hand_mjcf(side))
+    """Each link's mass, centre of mass and inertia tensor (about the centre, in the link
+    frame): its mass (the description's, the flange adapter's) filling its one massive
+    shape of the MJCF uniformly, as MuJoCo computes a body's inertia from such a geom."""
+    builder = _HandBuilder(side)
     out = {}
-    for b in range(1, compiled.nbody):
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, compiled.body_iquat[b])
-        r = rot.reshape(3, 3)
-        tensor = r @ np.diag(compiled.body_inertia[b]) @ r.T
-        out[compiled.body(b).name] = (float(compiled.body_mass[b]),
-                                      compiled.body_ipos[b].copy(), tensor)
+    for link in ("base", *(j.child for j in builder.tree)):
+        mass = FLANGE_ADAPTER[0] if link == "base" else _link_mass(link)
+        centre, tensor = _solid(builder, link, mass)
+        out[link] = (mass, np.asarray(centre, dtype=float), tensor)
     return out
+
+
+def _solid(builder: _HandBuilder, link: str, mass: float) -> tuple[Vec, FloatArray]:
+    """The centre and inertia tensor of a link's massive geom in the MJCF (see
+    :meth:`_HandBuilder.geoms`)."""
+    if link == "base":
+        radius, half = FLANGE_ADAPTER[1:]
+        return (0.0, 0.0, -half), solid_inertia("cylinder", mass, (radius, 2 * half))
+    if link == "palm_axis":
+        return (0.0, 0.0, 0.0), solid_inertia("sphere", mass, (WRIST_SPHERE_RADIUS,))
+    if link == "palm":
+        centre, half_extents = _palm_box(builder.tree)
+        return centre, solid_inertia("box", mass, half_extents)
+    if link.endswith("_pad"):
+        dims = (desc.PAD_DIAMETER / 2, desc.PAD_THICKNESS)
+        return ((desc.PAD_THICKNESS / 2, 0.0, 0.0),
+                solid_inertia("cylinder", mass, dims, axis=(1.0, 0.0, 0.0)))
+    if link == "forearm":
+        radius, z0, z1 = FOREARM_CAPSULE
+        a, b = np.array([0.0, 0.0, z0]), np.array([0.0, 0.0, z1])
+    else:
+        radius = desc.PHALANX_RADIUS
+        a, b = np.zeros(3), np.asarray(builder.phalanx_end(link), dtype=float)
+    return ((a + b) / 2, solid_inertia("capsule", mass, (radius, float(np.linalg.norm(b - a))),
+                                       axis=b - a))
 
 
 def _num(value: float, decimals: int) -> str:

@@ -1,4 +1,4 @@
-# The shipped URDF: what the description generates, loaded by MuJoCo, with the SDK's kinematics.
+"""The shipped URDF: what the description generates, loaded by MuJoCo, with the SDK's kinematics."""
 from __future__ import annotations
 
 import math
@@ -160,3 +160,28 @@ def test_the_model_command_checks_and_rewrites_the_urdf_files(
     model.urdf_path("left").unlink()
     model.main(["--check"])
     assert "rh8d_left.urdf" in capsys.readouterr().err
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from(["sphere", "box", "cylinder", "capsule"]), st.floats(0.001, 2.0),
+       st.lists(st.floats(0.002, 0.2), min_size=3, max_size=3),
+       st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).filter(
+           lambda v: float(np.linalg.norm(v)) > 0.1))
+def test_solid_inertia_is_what_mujoco_computes_from_the_geom(
+        kind: str, mass: float, dims: list[float], axis: list[float]) -> None:
+    """The URDF's inertias come from model.solid_inertia, no MuJoCo needed: for each shape
+    the writers use, its tensor is the one MuJoCo computes for the same geom and mass."""
+    a = np.asarray(axis) / np.linalg.norm(axis)
+    if kind == "sphere":
+        geom, args = f'size="{dims[0]!r}"', (dims[0],)
+    elif kind == "box":
+        geom, args = f'size="{dims[0]!r} {dims[1]!r} {dims[2]!r}"', tuple(dims)
+    else:
+        ends = " ".join(repr(float(v)) for v in (*(-a * dims[1] / 2), *(a * dims[1] / 2)))
+        geom, args = f'size="{dims[0]!r}" fromto="{ends}"', (dims[0], dims[1])
+    compiled = mujoco.MjModel.from_xml_string(
+        f'<mujoco><worldbody><body><freejoint/><geom type="{kind}" mass="{mass!r}" {geom}/>'
+        "</body></worldbody></mujoco>")
+    expected = _tensor(compiled, 1)
+    tensor = model.solid_inertia(kind, mass, args, axis=a)
+    np.testing.assert_allclose(tensor, expected, rtol=1e-9, atol=1e-12 * float(np.trace(expected)))
