@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
@@ -157,4 +158,9 @@ class Calibration(BaseModel):
             raise CalibrationError(f"{path} is not a valid RH8D calibration:\n{exc}") from exc
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(self.model_dump_json(indent=2) + "\n")
+        """Write the JSON file :meth:`load` reads, whole or not at all (a temporary file beside
+        it, renamed over it): an interrupted save never leaves half a calibration."""
+        path = Path(path)
+        partial = path.with_name(f".{path.name}.partial")
+        partial.write_text(self.model_dump_json(indent=2) + "\n")
+        os.replace(partial, path)
