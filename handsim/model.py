@@ -50,7 +50,7 @@ import functools
 import math
 import sys
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -107,6 +107,9 @@ JOINT_DAMPING = 0.002  # N m s/rad, bearing friction; the servos' damping is in 
 FOREARM_CAPSULE = (0.035, 0.03, 0.14)
 #: The flange adapter under the forearm (mass kg, radius m, half-thickness m): an assumption.
 FLANGE_ADAPTER = (0.05, 0.03, 0.01)
+#: The URDF's visual colours (red, green, blue, alpha): the shell, and the pads.
+SHELL_RGBA = (0.75, 0.75, 0.75, 1.0)
+PAD_RGBA = (0.2, 0.4, 0.8, 1.0)
 #: The sphere that carries the wrist axis's mass (no collision shape), metres.
 WRIST_SPHERE_RADIUS = 0.015
 
@@ -535,10 +538,14 @@ class _UrdfBuilder:
                  f'      <mass value="{mass:.10g}"/>',
                  f"      <inertia {inertia}/>",
                  "    </inertial>"]
+        material = "rh8d_pad" if name.endswith("_pad") else "rh8d_shell"
         for xyz, rpy, geometry in self.shapes(name):
             for tag in ("visual", "collision"):
                 lines += [f"    <{tag}>", f'      <origin xyz="{_nums(xyz)}" rpy="{_nums(rpy)}"/>',
-                          f"      <geometry>{geometry}</geometry>", f"    </{tag}>"]
+                          f"      <geometry>{geometry}</geometry>"]
+                if tag == "visual":
+                    lines.append(f'      <material name="{material}"/>')
+                lines.append(f"    </{tag}>")
         return "\n".join([*lines, "  </link>"])
 
     def joint(self, joint: desc.JointSpec) -> str:
@@ -572,8 +579,9 @@ def hand_urdf(side: desc.Side = "right") -> str:
     The MJCF's links with their masses and inertias, the eight actuated joints under the
     actuators' names with their ranges, every coupled phalanx a ``<mimic>`` of its actuator's
     joint at the description's ratio, a fixed ``<finger>_pad`` frame at each pad, the MJCF's
-    collision shapes (also as visuals). The ``<mujoco>`` element keeps MuJoCo from fusing
-    the fixed pad frames into their phalanges; other URDF readers ignore it.
+    collision shapes (also as visuals, the shell grey and the pads, where the FTS3 sensors
+    sit, blue). The ``<mujoco>`` element keeps MuJoCo from fusing the fixed pad frames into
+    their phalanges; other URDF readers ignore it.
     """
     builder = _UrdfBuilder(side)
     parts = [builder.link("base")]
@@ -583,9 +591,23 @@ def hand_urdf(side: desc.Side = "right") -> str:
     return f"""<?xml version="1.0"?>
 <robot name="rh8d_{side}">
   <mujoco><compiler fusestatic="false"/></mujoco>
+  <material name="rh8d_shell"><color rgba="{_vec(SHELL_RGBA)}"/></material>
+  <material name="rh8d_pad"><color rgba="{_vec(PAD_RGBA)}"/></material>
 {body}
 </robot>
 """
+
+
+def joint_positions(q: Sequence[float] | Mapping[str, float]) -> dict[str, float]:
+    """Every revolute joint of the URDF and its angle (rad) at the eight actuator positions
+    ``q`` (in ``desc.ACTUATORS`` order, or by name), the coupled phalanges by their mimics.
+
+    For a joint-state message: a viewer that does not apply ``<mimic>`` itself draws the
+    fingers right only when it is given the coupled joints too.
+    """
+    by_name = dict(q) if isinstance(q, Mapping) else dict(zip(desc.ACTUATORS, q, strict=True))
+    return {urdf_joint_name(joint): float(by_name[actuator]) * ratio
+            for joint, (actuator, ratio) in _urdf_sources().items()}
 
 
 def urdf_path(side: desc.Side) -> Path:

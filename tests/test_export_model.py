@@ -199,3 +199,21 @@ def test_yourdfpy_s_forward_kinematics_of_the_pads_is_the_sdk_s(
         pos, rot = fingertip_frames(q, side=side, frame=frame)
         np.testing.assert_allclose(poses[:, :3, 3], pos, rtol=0, atol=1e-4)  # 0.1 mm
         np.testing.assert_allclose(poses[:, :3, :3], rot, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("side", model.SIDES)
+def test_joint_positions_are_every_revolute_joint_as_the_urdf_s_mimics_move_it(
+        side: desc.Side) -> None:
+    robot = _robot(side)
+    revolute = [j.name for j in robot.robot.joints if j.type == "revolute"]
+    q = np.random.default_rng(7).uniform(-1.0, 1.0, (5, 8))
+    for posture in q:
+        positions = model.joint_positions(posture)
+        assert list(positions) == revolute
+        by_name = dict(zip(desc.ACTUATORS, posture, strict=True))
+        assert model.joint_positions(by_name) == positions
+        for name in revolute:
+            mimic = robot.joint_map[name].mimic
+            expected = (by_name[name] if mimic is None
+                        else mimic.multiplier * by_name[mimic.joint] + mimic.offset)
+            assert positions[name] == pytest.approx(expected, abs=1e-15), name

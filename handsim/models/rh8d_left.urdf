@@ -1,6 +1,8 @@
 <?xml version="1.0"?>
 <robot name="rh8d_left">
   <mujoco><compiler fusestatic="false"/></mujoco>
+  <material name="rh8d_shell"><color rgba="0.75 0.75 0.75 1"/></material>
+  <material name="rh8d_pad"><color rgba="0.2 0.4 0.8 1"/></material>
   <link name="base">
     <inertial>
       <origin xyz="0 0 -0.01" rpy="0 0 0"/>
@@ -10,6 +12,7 @@
     <visual>
       <origin xyz="0 0 -0.01" rpy="0 0 0"/>
       <geometry><cylinder radius="0.03" length="0.02"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 -0.01" rpy="0 0 0"/>
@@ -32,6 +35,7 @@
     <visual>
       <origin xyz="0 0 0.085" rpy="0 0 0"/>
       <geometry><cylinder radius="0.035" length="0.11"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.085" rpy="0 0 0"/>
@@ -40,6 +44,7 @@
     <visual>
       <origin xyz="0 0 0.03" rpy="0 0 0"/>
       <geometry><sphere radius="0.035"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.03" rpy="0 0 0"/>
@@ -48,6 +53,7 @@
     <visual>
       <origin xyz="0 0 0.14" rpy="0 0 0"/>
       <geometry><sphere radius="0.035"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.14" rpy="0 0 0"/>
@@ -84,6 +90,7 @@
     <visual>
       <origin xyz="0.0113828214 0.03744803115 -0.00016157865" rpy="0 0 0"/>
       <geometry><box size="0.025 0.0748960623 0.0835852337"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0.0113828214 0.03744803115 -0.00016157865" rpy="0 0 0"/>
@@ -106,6 +113,7 @@
     <visual>
       <origin xyz="0 -0.00558222135 -0.002745146" rpy="1.113757685 3.141592654 0"/>
       <geometry><cylinder radius="0.008" length="0.01244138606"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.00558222135 -0.002745146" rpy="1.113757685 3.141592654 0"/>
@@ -114,6 +122,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -122,6 +131,7 @@
     <visual>
       <origin xyz="0 -0.0111644427 -0.005490292" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0111644427 -0.005490292" rpy="0 0 0"/>
@@ -144,6 +154,7 @@
     <visual>
       <origin xyz="0 -0.0107929964 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0215859928"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0107929964 0" rpy="1.570796327 0 0"/>
@@ -152,6 +163,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -160,6 +172,7 @@
     <visual>
       <origin xyz="0 -0.0215859928 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0215859928 0" rpy="0 0 0"/>
@@ -183,6 +196,7 @@
     <visual>
       <origin xyz="0 -0.0107929964 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0215859928"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0107929964 0" rpy="1.570796327 0 0"/>
@@ -191,6 +205,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -199,6 +214,7 @@
     <visual>
       <origin xyz="0 -0.0215859928 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0215859928 0" rpy="0 0 0"/>
@@ -222,6 +238,7 @@
     <visual>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0145"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
@@ -230,6 +247,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -238,6 +256,7 @@
     <visual>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
@@ -258,6 +277,7 @@
     <visual>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
       <geometry><cylinder radius="0.0055" length="0.002"/></geometry>
+      <material name="rh8d_pad"/>
     </visual>
     <collision>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
@@ -280,6 +300,7 @@
     <visual>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0258749732"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
@@ -288,6 +309,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -296,6 +318,7 @@
     <visual>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
@@ -319,6 +342,7 @@
     <visual>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0258749732"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
@@ -327,6 +351,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -335,6 +360,7 @@
     <visual>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
@@ -358,6 +384,7 @@
     <visual>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0145"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
@@ -366,6 +393,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -374,6 +402,7 @@
     <visual>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
@@ -394,6 +423,7 @@
     <visual>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
       <geometry><cylinder radius="0.0055" length="0.002"/></geometry>
+      <material name="rh8d_pad"/>
     </visual>
     <collision>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
@@ -416,6 +446,7 @@
     <visual>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0258749732"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
@@ -424,6 +455,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -432,6 +464,7 @@
     <visual>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
@@ -455,6 +488,7 @@
     <visual>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0258749732"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
@@ -463,6 +497,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -471,6 +506,7 @@
     <visual>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
@@ -494,6 +530,7 @@
     <visual>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0145"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
@@ -502,6 +539,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -510,6 +548,7 @@
     <visual>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
@@ -530,6 +569,7 @@
     <visual>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
       <geometry><cylinder radius="0.0055" length="0.002"/></geometry>
+      <material name="rh8d_pad"/>
     </visual>
     <collision>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
@@ -552,6 +592,7 @@
     <visual>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0258749732"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
@@ -560,6 +601,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -568,6 +610,7 @@
     <visual>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
@@ -591,6 +634,7 @@
     <visual>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0258749732"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
@@ -599,6 +643,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -607,6 +652,7 @@
     <visual>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
@@ -630,6 +676,7 @@
     <visual>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0145"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
@@ -638,6 +685,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -646,6 +694,7 @@
     <visual>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
@@ -666,6 +715,7 @@
     <visual>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
       <geometry><cylinder radius="0.0055" length="0.002"/></geometry>
+      <material name="rh8d_pad"/>
     </visual>
     <collision>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
@@ -689,6 +739,7 @@
     <visual>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0258749732"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
@@ -697,6 +748,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -705,6 +757,7 @@
     <visual>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
@@ -728,6 +781,7 @@
     <visual>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0258749732"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0129374866 0" rpy="1.570796327 0 0"/>
@@ -736,6 +790,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -744,6 +799,7 @@
     <visual>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0258749732 0" rpy="0 0 0"/>
@@ -767,6 +823,7 @@
     <visual>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.008" length="0.0145"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.00725 0" rpy="1.570796327 0 0"/>
@@ -775,6 +832,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -783,6 +841,7 @@
     <visual>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
+      <material name="rh8d_shell"/>
     </visual>
     <collision>
       <origin xyz="0 -0.0145 0" rpy="0 0 0"/>
@@ -803,6 +862,7 @@
     <visual>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
       <geometry><cylinder radius="0.0055" length="0.002"/></geometry>
+      <material name="rh8d_pad"/>
     </visual>
     <collision>
       <origin xyz="0.001 0 0" rpy="0 1.570796327 0"/>
