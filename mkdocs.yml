@@ -28,6 +28,7 @@ nav:
       - synergy (postures): guide/synergy.md
       - controller: guide/controller.md
       - virtual hand (handsim): guide/virtual.md
+      - hand models (URDF, MJCF): guide/models.md
       - experiments: guide/experiments.md
       - sweeps: guide/sweep.md
   - Hardware and tuning:

@@ -71,7 +71,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
 def export_model(args: argparse.Namespace) -> int:
     """``rh8d export-model``: print the model, or write it and print the path written.
 
-    A path that cannot be written is an :class:`OSError` whose message names it and says
+    A path that cannot be written is an ``OSError`` whose message names it and says
     what to do (the dispatcher reports it as one line, exit 1).
     """
     from handsim import model  # the writers load only for this command
