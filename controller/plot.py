@@ -2,7 +2,8 @@
 
 Draws a run as the paper's figures do: mean normal force (blue), f_min (purple dashed),
 f_max (yellow dashed), mean tangential force (green) and the grasp size (red), over time,
-with the controller's mode shaded behind. A bare ``Figure`` renders PNG with matplotlib's
+with the controller's mode shaded behind; on request (``per_finger``) each finger's own normal
+force too, thin, as the sensors measured it. A bare ``Figure`` renders PNG with matplotlib's
 Agg renderer: no display and no pyplot global state, so it is safe in threads and CI."""
 
 from __future__ import annotations
@@ -15,8 +16,11 @@ from matplotlib.patches import Patch
 
 from controller.law import Mode
 from controller.runlog import Run, read_run
+from rh8d.description import FINGERS
 
 MODE_COLOURS = {Mode.OPEN: "#dddddd", Mode.GRASP: "#cfe8cf", Mode.RELEASE: "#cfdcf2"}
+#: Each finger's normal-force line (``per_finger``), in :data:`rh8d.description.FINGERS` order.
+FINGER_COLOURS = ("tab:orange", "tab:cyan", "tab:pink", "tab:olive", "tab:brown")
 
 
 def _mode_spans(t: np.ndarray, modes: tuple[Mode, ...]) -> list[tuple[float, float, Mode]]:
@@ -33,8 +37,9 @@ def _mode_spans(t: np.ndarray, modes: tuple[Mode, ...]) -> list[tuple[float, flo
     return spans
 
 
-def signal_figure(run: Run, title: str = "") -> Figure:
-    """The figure for ``run`` (forces in N, grasp size in mm, time in s from the first cycle)."""
+def signal_figure(run: Run, title: str = "", *, per_finger: bool = False) -> Figure:
+    """The figure for ``run`` (forces in N, grasp size in mm, time in s from the first cycle);
+    ``per_finger``: also each finger's normal force, labelled ``<finger> normal force``."""
     if not run.commands:
         raise ValueError("the run has no cycles to plot")
     t = run.time_s - run.time_s[0]
@@ -43,6 +48,11 @@ def signal_figure(run: Run, title: str = "") -> Figure:
     for ax in (forces, size):
         for start, end, mode in _mode_spans(t, run.modes):
             ax.axvspan(start, end, color=MODE_COLOURS[mode], linewidth=0)
+    if per_finger:
+        normals = run.array("normal_n")
+        for i, finger in enumerate(FINGERS):
+            forces.plot(t, normals[:, i], color=FINGER_COLOURS[i], linewidth=1.0,
+                        label=f"{finger} normal force")
     forces.plot(t, run.array("normal_hat_n"), color="tab:blue", label="mean normal force")
     forces.plot(t, run.array("f_min_n"), "--", color="tab:purple", label="f_min")
     forces.plot(t, run.array("f_max_n"), "--", color="gold", label="f_max")
@@ -55,7 +65,7 @@ def signal_figure(run: Run, title: str = "") -> Figure:
     forces.set_ylabel("force (N)")
     handles, _ = forces.get_legend_handles_labels()
     handles += [Patch(color=c, label=m.value) for m, c in MODE_COLOURS.items()]
-    forces.legend(handles=handles, loc="upper left", fontsize="small", ncols=2)
+    forces.legend(handles=handles, loc="upper left", fontsize="small", ncols=3 if per_finger else 2)
     size.plot(t, 1000 * run.array("grasp_size_m"), color="tab:red")
     size.set_ylabel("grasp size (mm)")
     size.set_xlabel("time (s)")
@@ -64,13 +74,16 @@ def signal_figure(run: Run, title: str = "") -> Figure:
     return fig
 
 
-def plot_run(log: str | Path, out: str | Path | None = None, run: Run | None = None) -> Path:
+def plot_run(log: str | Path, out: str | Path | None = None, run: Run | None = None, *,
+             per_finger: bool = False) -> Path:
     """Read a run log and write its signal figure as PNG (default: beside it, ``.png``).
 
-    ``run``: the log's content already in memory (``GraspLoop.history()``), not read again.
+    ``run``: the log's content already in memory (``GraspLoop.history()``), not read again;
+    ``per_finger``: see :func:`signal_figure`.
     """
     log = Path(log)
     target = Path(out) if out is not None else log.with_suffix(".png")
-    fig = signal_figure(read_run(log) if run is None else run, title=log.name)
+    fig = signal_figure(read_run(log) if run is None else run, title=log.name,
+                        per_finger=per_finger)
     fig.savefig(target, format="png", dpi=120)
     return target

@@ -56,6 +56,8 @@ def build_parser() -> argparse.ArgumentParser:
     plot = commands.add_parser("plot", help="draw a run log's signal figure as PNG")
     plot.add_argument("log", metavar="RUN.mcap", help="a run log written by GraspLoop")
     plot.add_argument("-o", "--output", metavar="OUT.png", help="default: RUN.png beside it")
+    plot.add_argument("--per-finger", action="store_true",
+                      help="also draw each finger's normal force, not just the mean")
     plot.set_defaults(handler=_plot)
     sweep = commands.add_parser(
         "sweep", help="pick and place every catalog object with the controller, the paper's "
@@ -92,7 +94,7 @@ def _plot(args: argparse.Namespace) -> int:
     """``rh8d plot``: draw the log's figure; prints the PNG's path."""
     from controller.plot import plot_run  # matplotlib loads only for this command
 
-    print(plot_run(args.log, args.output))
+    print(plot_run(args.log, args.output, per_finger=args.per_finger))
     return 0
 
 

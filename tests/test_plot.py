@@ -7,23 +7,29 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.colors import to_rgb
 from matplotlib.image import imread
 
 from controller import ControllerParams, ControllerState, Mode, Observation, Request, step
 from controller.params import EXTENSIONS_OFF
-from controller.plot import MODE_COLOURS, _mode_spans, signal_figure
+from controller.plot import FINGER_COLOURS, MODE_COLOURS, _mode_spans, signal_figure
 from controller.runlog import RunLogWriter, read_run
 from experiments.command import main
+from rh8d.description import FINGERS
 
 # The script below is written for the plain law (a load along pad z carries, a push releases).
 PARAMS = ControllerParams.model_validate({**EXTENSIONS_OFF, "k_grasp_m_per_n": 0.02,
                                           "support_debounce": 3})
 
 
+#: Each finger's share of the normal force: the fingers' lines differ.
+SHARES = np.array([1.4, 1.15, 0.6, 0.45, 0.3])
+
+
 def _observation(normal: float, up: float, request: Request = Request.NONE) -> Observation:
     tangential = np.zeros((5, 3))
     tangential[:, 2] = up  # pad z = world z with identity poses
-    return Observation(np.full(5, normal), tangential, np.stack([np.eye(3)] * 5), np.eye(3),
+    return Observation(normal * SHARES, tangential, np.stack([np.eye(3)] * 5), np.eye(3),
                        0.02, request)
 
 
@@ -64,6 +70,34 @@ def test_the_figure_draws_the_logged_signals(log: Path) -> None:
     assert [m for _, _, m in spans] == [Mode.OPEN, Mode.GRASP, Mode.RELEASE]
     assert len(forces.patches) == len(size.patches) == len(spans)
     assert spans[0][0] == 0.0 and spans[-1][1] > t[-1]
+
+
+def test_per_finger_draws_each_fingers_normal_force_beside_the_mean(log: Path) -> None:
+    run = read_run(log)
+    t = run.time_s - run.time_s[0]
+    plain = {line.get_label() for line in signal_figure(run).axes[0].get_lines()}
+    assert not any(str(label).endswith(" normal force") and label != "mean normal force"
+                   for label in plain)
+    forces = signal_figure(run, per_finger=True).axes[0]
+    lines = {line.get_label(): line for line in forces.get_lines()}
+    assert "mean normal force" in lines
+    normals = run.array("normal_n")
+    for i, finger in enumerate(FINGERS):
+        x, y = lines[f"{finger} normal force"].get_data()
+        assert np.array_equal(np.asarray(x), t) and np.array_equal(np.asarray(y), normals[:, i])
+    assert normals[:, 0].max() > normals[:, 4].max() > 0  # five different lines, not one
+    labels = [text.get_text() for text in forces.get_legend().get_texts()]
+    assert [f"{finger} normal force" for finger in FINGERS] == labels[:5]
+
+
+def test_rh8d_plot_per_finger_writes_its_png(log: Path, tmp_path: Path) -> None:
+    out, plain = tmp_path / "fingers.png", tmp_path / "plain.png"
+    assert main(["plot", str(log), "--per-finger", "-o", str(out)]) == 0
+    assert main(["plot", str(log), "-o", str(plain)]) == 0
+    for finger_colour in FINGER_COLOURS:  # each finger's colour is drawn, only with the option
+        rgb = np.array(to_rgb(finger_colour))
+        assert (np.abs(imread(out)[..., :3] - rgb).max(axis=-1) < 0.02).sum() > 30
+        assert (np.abs(imread(plain)[..., :3] - rgb).max(axis=-1) < 0.02).sum() < 10
 
 
 def test_mode_spans_cover_every_cycle_without_gaps() -> None:
