@@ -86,7 +86,9 @@ def test_per_finger_draws_each_fingers_normal_force_beside_the_mean(log: Path) -
         x, y = lines[f"{finger} normal force"].get_data()
         assert np.array_equal(np.asarray(x), t) and np.array_equal(np.asarray(y), normals[:, i])
     assert normals[:, 0].max() > normals[:, 4].max() > 0  # five different lines, not one
-    labels = [text.get_text() for text in forces.get_legend().get_texts()]
+    legend = forces.get_legend()
+    assert legend is not None
+    labels = [text.get_text() for text in legend.get_texts()]
     assert [f"{finger} normal force" for finger in FINGERS] == labels[:5]
 
 
