@@ -16,10 +16,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import experiments.doctor
+import experiments.placement
 import experiments.report
 import fts3.cli
 import handsim.cli
 import rh8d.cli
+import viewer.cli
+import ros2bridge.cli
 from controller.params import ParamsError
 from controller.runlog import RunLogError
 from fts3.errors import FTS3Error
@@ -34,10 +37,11 @@ from rh8d.cli_args import (
 )
 from rh8d.errors import RH8DError
 from seriallink.errors import LinkError
+from viewer.errors import ViewerError
 
 #: The failures a command reports as one line with exit status 1.
 EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
-    RH8DError, FTS3Error, LinkError, RunLogError, ParamsError, OSError)
+    RH8DError, FTS3Error, LinkError, RunLogError, ParamsError, OSError, ViewerError)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     fts3.cli.register(commands)
     experiments.doctor.register(commands)
     experiments.report.register(commands)
+    viewer.cli.register(commands)
+    ros2bridge.cli.register(commands, place=experiments.placement.place)
     plot = commands.add_parser("plot", help="draw a run log's signal figure as PNG")
     plot.add_argument("log", metavar="RUN.mcap", help="a run log written by GraspLoop")
     plot.add_argument("-o", "--output", metavar="OUT.png", help="default: RUN.png beside it")
