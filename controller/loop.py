@@ -29,6 +29,12 @@ A grasp in a few lines (``rh8d sim`` or a real hand; ``rh8d plot run.mcap`` draw
                       log="run.mcap") as loop:
         loop.grasp("tripod")
         loop.run(max_cycles=500)      # ten seconds of 50 Hz frames, in this thread
+
+What Foxglove draws. The run log also carries the standard channels of
+:mod:`controller.scene` (joints, frames, fingertip forces, grasp), at most
+:data:`~controller.scene.SCENE_RATE_HZ` a second on the sensor's clock; the same messages go
+to every :meth:`GraspLoop.add_scene_listener` (the live view). :meth:`GraspLoop.describe_scene`
+adds the hand's URDF to the log and, in simulation, the object and the ground truth.
 """
 
 from __future__ import annotations
@@ -51,6 +57,14 @@ from numpy.typing import ArrayLike, NDArray
 from controller.law import Command, ControllerState, GraspType, Mode, Observation, Request, step
 from controller.params import ControllerParams
 from controller.runlog import Run, RunLogWriter
+from controller.scene import (
+    Decimator,
+    GroundTruth,
+    ObjectShape,
+    SceneEncoder,
+    SceneListener,
+    SceneSample,
+)
 from controller.sensing import FingertipReading, Sensors, fingertip_sensors
 from rh8d.description import ACTUATORS, Side
 from rh8d.errors import RH8DError
@@ -216,6 +230,30 @@ class GraspLoop:
         self._stop = threading.Event()  # ends run(), in this thread or the background one
         self._running = threading.Lock()
         self._worker: Worker | None = None
+        self._scene = SceneEncoder(side)
+        self._scene_due = Decimator()
+        self._scene_listeners: list[SceneListener] = []
+        self._truth: Callable[[], GroundTruth] | None = None
+
+    # -- what a viewer sees ---------------------------------------------------------------
+
+    def describe_scene(self, *, urdf: str | None = None,
+                       truth: Callable[[], GroundTruth] | None = None,
+                       object_shape: ObjectShape | None = None) -> None:
+        """Tell the standard channels what the loop cannot know: the hand's URDF (attached
+        to the run log), and in simulation ``truth()`` (the base's and the object's poses,
+        asked at the channels' rate) and the object's shape. Call it before the run."""
+        if urdf is not None and self._log is not None:
+            self._log.attach_urdf(0.0, urdf, f"rh8d_{self._side}.urdf")
+        if truth is not None:
+            self._truth = truth
+        if object_shape is not None:
+            self._scene.object_shape = object_shape
+
+    def add_scene_listener(self, listener: SceneListener) -> None:
+        """Hand every message of the standard channels to ``listener(time_s, messages)`` as
+        it is made, in the loop's thread (it must be quick and must not raise)."""
+        self._scene_listeners.append(listener)
 
     # -- the operator ---------------------------------------------------------------------
 
@@ -375,7 +413,7 @@ class GraspLoop:
                 self._pending = (Request.NONE, None)
         sent = self._hand.command(posture.targets, self._speed)
         written = time.monotonic()
-        if self._log is not None or self._history is not None:
+        if self._log is not None or self._history is not None or self._scene_listeners:
             # stamped on the sensor's clock: simulated time at any speed
             stamp = reading.host_time_s if reading.sensor_time_s is None \
                 else reading.sensor_time_s
@@ -383,11 +421,24 @@ class GraspLoop:
                 self._log.write(stamp, obs, cmd, sent, written - reading.host_time_s)
             if self._history is not None:
                 self._history.append((stamp, obs, cmd, written - reading.host_time_s))
+            if (self._log is not None or self._scene_listeners) and self._scene_due(stamp):
+                self._publish_scene(stamp, obs, cmd)
         self._account(reading, cmd, written, time.thread_time() - cpu0)
         if self._held_run > self._max_held:
             raise LoopStopped(f"grasp loop stopped, hand holds its last posture: "
                               f"{self._held_run} consecutive frames held ({cmd.hold})")
         return cmd
+
+    def _publish_scene(self, stamp: float, obs: Observation, cmd: Command) -> None:
+        """The standard channels at this cycle, to the log and the listeners."""
+        truth = None if self._truth is None else self._truth()
+        messages = self._scene.messages(SceneSample(
+            stamp, self._pads_q, obs.normal_n, obs.tangential_n, obs.hand_orientation, cmd,
+            truth))
+        if self._log is not None:
+            self._log.write_scene(stamp, messages)
+        for listener in self._scene_listeners:
+            listener(stamp, messages)
 
     def history(self) -> Run:
         """The cycles so far as a :class:`~controller.runlog.Run`, what reading the run log

@@ -4,8 +4,13 @@ MCAP run logs with JSON-encoded channels, readable by any MCAP tool (e.g. Foxglo
 
 Channels: ``/controller/start`` (one message: the parameters and the initial state),
 ``/controller/observation`` and ``/controller/command`` (one per cycle, in step order),
-``/loop/cycle`` (what the loop sent and its timing). Every record sits in a CRC-checked
-chunk, so damage is detected rather than read as a wrong value.
+``/loop/cycle`` (what the loop sent and its timing). Besides them, the standard channels of
+:mod:`controller.scene` (joint states, the hand's frames, fingertip forces as arrows, the
+object in simulation, the grasp and the per-finger forces as plottable numbers) at
+:data:`controller.scene.SCENE_RATE_HZ`, and the hand's URDF as an attachment and a
+``/robot_description`` message when the writer is given it: Foxglove draws the hand from
+them. Every record sits in a CRC-checked chunk, so damage is detected rather than read as a
+wrong value.
 Non-finite numbers are written as ``null`` (NaN) and ``"inf"``/``"-inf"`` so the JSON
 stays standard; finite floats round-trip exactly, which makes :func:`replay` exact.
 """
@@ -28,6 +33,8 @@ from mcap.data_stream import RecordBuilder
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import (
+    Attachment,
+    AttachmentIndex,
     Channel,
     Chunk,
     ChunkIndex,
@@ -54,6 +61,7 @@ from controller.law import (
     step,
 )
 from controller.params import ControllerParams
+from controller.scene import ROBOT_DESCRIPTION, SCHEMAS, robot_description, schema_bytes
 
 FloatArray = np.ndarray[Any, np.dtype[np.float64]]
 
@@ -61,6 +69,7 @@ START = "/controller/start"
 OBSERVATION = "/controller/observation"
 COMMAND = "/controller/command"
 CYCLE = "/loop/cycle"
+_CYCLE_TOPICS = (OBSERVATION, COMMAND, CYCLE)
 
 
 class RunLogError(ValueError):
@@ -203,9 +212,9 @@ _INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, entries'
 class _McapFile:
     """An MCAP writer whose files are ``mcap.writer.Writer``'s, byte for byte, with its
     defaults (zstd chunks of ``chunk_size`` bytes, every index, the statistics, the summary
-    offsets, CRCs): every record is written by ``mcap.records`` itself except the messages,
-    which are packed here with one ``struct`` call (``Writer.add_message`` takes ten times
-    as long, most of a cycle's log)."""
+    offsets, CRCs, attachments between chunks): every record is written by ``mcap.records``
+    itself except the messages, which are packed here with one ``struct`` call
+    (``Writer.add_message`` takes ten times as long, most of a cycle's log)."""
 
     def __init__(self, stream: BinaryIO, chunk_size: int, profile: str, library: str) -> None:
         self._stream = stream
@@ -215,6 +224,7 @@ class _McapFile:
         self._chunk_start = self._chunk_end = 0  # its message times
         self._indexes: dict[int, list[int]] = {}  # its messages' (time, offset) by channel
         self._chunk_indexes: list[ChunkIndex] = []
+        self._attachment_indexes: list[AttachmentIndex] = []
         self._schemas: list[Schema] = []
         self._channels: list[Channel] = []
         self._counts: dict[int, int] = {}  # messages by channel
@@ -234,6 +244,15 @@ class _McapFile:
         self._channels.append(channel)
         self._chunk += _records(channel)
         return int(channel.id)
+
+    def attachment(self, time: int, name: str, media_type: str, data: bytes) -> None:
+        """A file inside the log (created and logged at ``time``, ns), e.g. the hand's URDF."""
+        record = _records(Attachment(create_time=time, log_time=time, name=name,
+                                     media_type=media_type, data=data))
+        self._attachment_indexes.append(AttachmentIndex(
+            offset=self._stream.tell(), length=len(record), log_time=time, create_time=time,
+            data_size=len(data), name=name, media_type=media_type))
+        self._stream.write(record)
 
     def message(self, channel: int, time: int, data: bytes, sequence: int) -> None:
         """One message, logged and published at ``time`` (ns)."""
@@ -298,14 +317,15 @@ class _McapFile:
         summary = RecordBuilder()
         groups = []
         statistics = Statistics(
-            attachment_count=0, channel_count=len(self._channels),
+            attachment_count=len(self._attachment_indexes), channel_count=len(self._channels),
             channel_message_counts=self._counts, chunk_count=self._chunks,
             message_count=self._messages, message_end_time=self._end,
             message_start_time=self._start, metadata_count=0, schema_count=len(self._schemas))
         for opcode, records in ((Opcode.SCHEMA, self._schemas), (Opcode.CHANNEL, self._channels),
                                 (Opcode.STATISTICS, [statistics]),
                                 (Opcode.CHUNK_INDEX, self._chunk_indexes),
-                                (Opcode.ATTACHMENT_INDEX, []), (Opcode.METADATA_INDEX, [])):
+                                (Opcode.ATTACHMENT_INDEX, self._attachment_indexes),
+                                (Opcode.METADATA_INDEX, [])):
             group_start = summary.count
             for record in records:
                 record.write(summary)
@@ -340,18 +360,36 @@ class RunLogWriter:
 
     def __init__(self, path: str | Path, params: ControllerParams,
                  initial_state: ControllerState, *, start_time_s: float = 0.0,
-                 chunk_bytes: int = 64 * 1024) -> None:
-        """Start a log; ``chunk_bytes`` bounds what a crash can lose (about a second)."""
+                 chunk_bytes: int = 64 * 1024, urdf: str | None = None,
+                 urdf_name: str = "rh8d.urdf") -> None:
+        """Start a log; ``chunk_bytes`` bounds what a crash can lose (about a second);
+        ``urdf``, the hand's URDF text, is attached as ``urdf_name``."""
         self._file: BinaryIO = Path(path).open("wb")  # noqa: SIM115 (closed by close())
         self._writer = _McapFile(self._file, chunk_bytes, "", "rh8d-sdk controller.runlog")
         schema = self._writer.schema("", "", b"")  # schemaless JSON
         self._channels = {topic: self._writer.channel(topic, "json", schema)
                           for topic in (START, OBSERVATION, COMMAND, CYCLE)}
+        for topic, (name, _) in SCHEMAS.items():
+            standard = self._writer.schema(name, "jsonschema", schema_bytes(topic))
+            self._channels[topic] = self._writer.channel(topic, "json", standard)
         self._sequence = 0
         self._pads, self._hand = _ArrayText(), _ArrayText()  # fresh forces every cycle
         self._add(START, start_time_s, _ENCODER.encode(
             {"params": params.model_dump(mode="json"),
              "state": _state_json(initial_state)}).encode())
+        if urdf is not None:
+            self.attach_urdf(start_time_s, urdf, urdf_name)
+
+    def attach_urdf(self, time_s: float, urdf: str, name: str = "rh8d.urdf") -> None:
+        """The hand's URDF as an attachment and as a ``/robot_description`` message."""
+        self._writer.attachment(_stamp(time_s), name, "application/xml", urdf.encode())
+        self._add(ROBOT_DESCRIPTION, time_s, robot_description(urdf))
+
+    def write_scene(self, time_s: float, messages: Sequence[tuple[str, bytes]]) -> None:
+        """Messages of the standard channels (:meth:`controller.scene.SceneEncoder.messages`)."""
+        stamp, message, channels = _stamp(time_s), self._writer.message, self._channels
+        for topic, data in messages:
+            message(channels[topic], stamp, data, self._sequence)
 
     def _add(self, topic: str, time_s: float, data: bytes) -> None:
         self._writer.message(self._channels[topic], _stamp(time_s), data, self._sequence)
@@ -472,7 +510,7 @@ def read_run(path: str | Path) -> Run:
     initial = _state_from(start[0]["state"])
     cycles: dict[int, dict[str, dict[str, Any]]] = {}
     for topic, data, sequence in messages:
-        if topic != START:
+        if topic in _CYCLE_TOPICS:
             cycles.setdefault(sequence, {})[topic] = json.loads(data)
     ordered = [cycles[k] for k in sorted(cycles)]
     complete = [i for i, c in enumerate(ordered) if len(c) == 3]

@@ -7,7 +7,8 @@ goes to stderr, so ``--json | jq .`` works. Exit status 0 when the outcome is a 
 Without ``--grasp`` a run uses the experiment's own grasp if the object suits it, else the
 object's first suitable grasp, and says so on stderr; a ``--grasp`` the catalog does not list
 for the object is a usage error (exit 2). On a real hand each step waits for Enter on a
-terminal, or lasts ``--step-s`` seconds.
+terminal, or lasts ``--step-s`` seconds. ``--foxglove`` streams the run live to a Foxglove
+WebSocket server on 127.0.0.1 (``--foxglove-port``, ``--host``; see :mod:`viewer.cli`).
 """
 
 from __future__ import annotations
@@ -21,15 +22,20 @@ from pathlib import Path
 from controller.law import GraspType
 from controller.params import ControllerParams
 from experiments.command import EXPECTED_ERRORS
+from experiments.rig import synergy_factory
 from experiments.runner import LOT_KG, LOTS, Experiment, RunConfig, choose_grasp, run_experiment
 from handsim import objects
 from rh8d.cli_args import CommandParser, integer, one_line, positive_seconds, real
 from seriallink.endpoint import TRANSPORTS
+from viewer.cli import add_server_arguments, live_factory
+from viewer.errors import ViewerError
+from viewer.live import LiveView
 
 _positive = real(above=0.0)
 #: What a run reports as one line with exit status 1 (ValueError: settings RunConfig refuses;
 #: EOFError: the operator's stdin closed during a real hand's run, see :func:`ask_on_stderr`).
-_FAILURES: tuple[type[BaseException], ...] = (*EXPECTED_ERRORS, ValueError, EOFError)
+_FAILURES: tuple[type[BaseException], ...] = (*EXPECTED_ERRORS, ValueError, EOFError,
+                                              ViewerError)
 
 
 def _speed(text: str) -> float:
@@ -83,6 +89,7 @@ def build_parser(experiment: Experiment) -> argparse.ArgumentParser:
     parser.add_argument("--json", action="store_true",
                         help="print the outcome as one JSON document on stdout (the summary "
                         "goes to stderr)")
+    add_server_arguments(parser, switch=True)
     return parser
 
 
@@ -127,18 +134,23 @@ def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
     if note:
         print(note, file=sys.stderr, flush=True)
     lot_g, lots = (args.lot_g, args.lots) if experiment.coin_lots else (None, None)
+    views: list[LiveView] = []
+    factory = live_factory(synergy_factory, args, views) if args.foxglove else synergy_factory
     try:
         params = ControllerParams.load(args.params) if args.params else RunConfig().params
         config = RunConfig(object=args.object, mass_kg=args.mass, friction=args.friction,
                            grasp_type=grasp, seed=args.seed, speed=args.speed,
                            out_dir=args.out, port=args.port, sensor_port=args.sensor_port,
                            params=params, prompt=ask_on_stderr, step_s=args.step_s,
-                           transport=args.transport,
+                           transport=args.transport, controller=factory,
                            lot_kg=None if lot_g is None else lot_g / 1000, lots=lots)
         outcome = run_experiment(experiment, config)
     except _FAILURES as err:
         print(f"{experiment.name}: {one_line(err)}", file=sys.stderr)
         return 1
+    finally:
+        for view in views:
+            view.close()
     if args.json:
         print(outcome.to_json(), flush=True)
     print(outcome.summary() + (f"; plot: {outcome.plot}" if outcome.plot else "")

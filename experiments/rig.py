@@ -31,10 +31,11 @@ from typing import Protocol
 from controller.law import Command, GraspType, Mode
 from controller.loop import GraspLoop
 from controller.params import ControllerParams
+from controller.scene import GroundTruth, ObjectShape
 from experiments.arm import Arm
 from experiments.person import Person
 from fts3 import FTS3
-from handsim.model import STALL_CURRENT_MA
+from handsim.model import STALL_CURRENT_MA, urdf_path
 from handsim.objects import ObjectSpec
 from handsim.physics import PhysicsWorld
 from handsim.simulation import Simulation
@@ -212,11 +213,22 @@ class VirtualRig:
         self.sensors.enable_time()
         self.controller = factory(self.hand, self.sensors, self.decoder, self.arm,
                                   object_limits(params, self.spec), log, grasp_type)
+        loop = getattr(self.controller, "loop", None)
+        if isinstance(loop, GraspLoop):  # what Foxglove draws: the URDF, object, ground truth
+            loop.describe_scene(urdf=urdf_path("right").read_text(), truth=self.ground_truth,
+                                object_shape=ObjectShape(self.spec.shape, self.spec.size,
+                                                         self.spec.name))
         if inline:
             self.sim.answer_with(self.controller.cycle)
         else:
             self.controller.start()
         return self.controller
+
+    def ground_truth(self) -> GroundTruth:
+        """Where the hand's base and the object are in the world."""
+        base, obj = self.world.flange_pose(), self.world.object_pose()
+        return GroundTruth(base.pos.tolist(), base.quat.tolist(), obj.pos.tolist(),
+                           obj.quat.tolist())
 
     def check(self) -> None:
         """Raise if the simulation or the controller stopped on an error."""
