@@ -58,7 +58,7 @@ def _generate(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     try:
         from synergy.export import export
-        from synergy.train import TrainConfig, train
+        from synergy.train import TrainConfig, choose_progress, train
     except ImportError as exc:
         print(f"synergy train: error: it needs the train extra (pip install 'rh8d-sdk[train]'): "
               f"{exc}", file=sys.stderr)
@@ -69,7 +69,8 @@ def _train(args: argparse.Namespace) -> int:
         kl_weight=args.kl_weight, holdout=args.holdout, seed=args.seed,
         size_range_m=tuple(args.size_range) if args.size_range else None,
     )
-    model = train(data, config, progress=None if args.quiet else sys.stderr)
+    stream, style = choose_progress("none" if args.quiet else args.progress, sys.stderr)
+    model = train(data, config, progress=stream, style=style)
     export(model, args.out)
     lo, hi = model.size_range_m
     print(model.report.text())
@@ -113,7 +114,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=_at_least(0), default=0)
     tr.add_argument("--size-range", type=number, nargs=2, metavar=("LO", "HI"),
                     help="valid grasp sizes in metres (default: what every type covers)")
-    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.add_argument("--progress", choices=("auto", "tqdm", "plain", "none"), default="auto",
+                    help="the epochs' progress bar on stderr: auto (default) draws one only "
+                    "when stderr is a terminal, tqdm's if it is installed (the progress "
+                    "extra), else a text bar; tqdm or plain draw that bar even into a file or "
+                    "a pipe; none draws nothing")
+    tr.add_argument("--quiet", action="store_true", help="no progress bar (--progress none)")
     tr.set_defaults(handler=_train)
 
     ev = commands.add_parser("evaluate", help="size error and smoothness table, plots")

@@ -17,7 +17,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass
-from typing import TextIO
+from typing import Any, Literal, TextIO
 
 import numpy as np
 import torch
@@ -136,15 +136,66 @@ class _CVAE(nn.Module):
         return out
 
 
-class ProgressBar:
-    """A one-line text progress bar (no dependency), redrawn in place."""
+#: How a progress bar is drawn: tqdm's (the ``progress`` extra) or the one-line text bar.
+BarStyle = Literal["tqdm", "plain"]
+#: What a command's ``--progress`` asks for: ``auto`` (a bar only on a terminal, tqdm's when
+#: it is installed), a style whatever the stream, or ``none``.
+PROGRESS_CHOICES = ("auto", "tqdm", "plain", "none")
 
-    def __init__(self, total: int, stream: TextIO | None = None, width: int = 30) -> None:
+
+def has_tqdm() -> bool:
+    """Whether tqdm can be imported (``pip install 'rh8d-sdk[progress]'``)."""
+    try:
+        import tqdm  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def choose_progress(choice: str, stream: TextIO) -> tuple[TextIO | None, BarStyle]:
+    """The stream (None: no bar) and style a ``--progress`` choice gives on ``stream``.
+
+    ``auto`` draws only when ``stream`` is a terminal (a log file or a pipe gets no redrawn
+    line), with tqdm when it is installed; ``tqdm`` and ``plain`` draw whatever the stream;
+    ``tqdm`` without tqdm is a ValueError that says what to install.
+    """
+    if choice == "none":
+        return None, "plain"
+    if choice == "plain":
+        return stream, "plain"
+    if choice == "tqdm":
+        if not has_tqdm():
+            raise ValueError("--progress tqdm needs tqdm: pip install 'rh8d-sdk[progress]'")
+        return stream, "tqdm"
+    if choice != "auto":
+        raise ValueError(f"progress must be one of {', '.join(PROGRESS_CHOICES)}, got {choice!r}")
+    if not stream.isatty():
+        return None, "plain"
+    return stream, "tqdm" if has_tqdm() else "plain"
+
+
+class ProgressBar:
+    """A progress bar redrawn in place on ``stream`` (None: nothing drawn): a one-line text
+    bar (no dependency) or, with ``style="tqdm"``, tqdm's."""
+
+    def __init__(self, total: int, stream: TextIO | None = None, width: int = 30, *,
+                 style: BarStyle = "plain", unit: str = "epoch") -> None:
         self.total, self.width, self.stream = total, width, stream
+        self._tqdm: Any = None
+        if stream is not None and style == "tqdm":
+            from tqdm import tqdm
+
+            self._tqdm = tqdm(total=total, file=stream, unit=unit, dynamic_ncols=True)
 
     def update(self, done: int, note: str = "") -> None:
         """Redraw with ``done`` of ``total`` steps; ends the line at the last one."""
         if self.stream is None:
+            return
+        if self._tqdm is not None:
+            self._tqdm.set_postfix_str(note, refresh=False)
+            self._tqdm.update(done - self._tqdm.n)
+            if done == self.total:
+                self._tqdm.close()
             return
         filled = self.width * done // self.total
         bar = "#" * filled + "." * (self.width - filled)
@@ -152,6 +203,11 @@ class ProgressBar:
         if done == self.total:
             self.stream.write("\n")
         self.stream.flush()
+
+    def close(self) -> None:
+        """End the bar early (an error, Ctrl-C): tqdm's line is finished, not left open."""
+        if self._tqdm is not None:
+            self._tqdm.close()
 
 
 def size_range(data: GraspSet, coverage: float) -> tuple[float, float]:
@@ -170,20 +226,26 @@ def size_range(data: GraspSet, coverage: float) -> tuple[float, float]:
 
 
 def train(
-    data: GraspSet, config: TrainConfig = TrainConfig(), progress: TextIO | None = sys.stderr
+    data: GraspSet, config: TrainConfig = TrainConfig(), progress: TextIO | None = sys.stderr,
+    *, style: BarStyle = "plain",
 ) -> TrainedDecoder:
-    """Train the cVAE on ``data`` and return its decoder in original units, with a report."""
+    """Train the cVAE on ``data`` and return its decoder in original units, with a report.
+
+    ``progress``: where the epochs' bar goes (None: no bar), drawn in ``style``.
+    """
     started = time.perf_counter()
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    bar = ProgressBar(config.epochs, progress, style=style)
     try:
-        return _train(data, config, progress, started)
+        return _train(data, config, bar, started)
     finally:
+        bar.close()
         torch.set_num_threads(threads)
 
 
 def _train(
-    data: GraspSet, config: TrainConfig, progress: TextIO | None, started: float
+    data: GraspSet, config: TrainConfig, bar: ProgressBar, started: float
 ) -> TrainedDecoder:
     n, k = len(data), len(data.grasp_types)
     n_hold = round(n * config.holdout)
@@ -212,7 +274,6 @@ def _train(
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, config.epochs)
     generator = torch.Generator().manual_seed(config.seed)
     fit_t = torch.tensor(fit)
-    bar = ProgressBar(config.epochs, progress)
     loss_value = float("nan")
     for epoch in range(config.epochs):
         model.train()

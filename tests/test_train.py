@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,7 +16,14 @@ from synergy.cli import main
 from synergy.export import export
 from synergy.grasps import GRASP_TYPES, clip_posture, full_q, generate
 from synergy.kinematics import grasp_size
-from synergy.train import ProgressBar, TrainConfig, TrainedDecoder, train
+from synergy.train import (
+    ProgressBar,
+    TrainConfig,
+    TrainedDecoder,
+    choose_progress,
+    has_tqdm,
+    train,
+)
 
 SMALL = GraspSet(*generate(200, seed=2), source="test")
 QUICK = TrainConfig(epochs=40, batch_size=64, learning_rate=1e-2)
@@ -117,3 +126,65 @@ def test_the_cli_generates_trains_and_evaluates(
     assert main(["train", str(data), "--out", str(tmp_path / "mm.onnx"), *millimetres]) == 2
     assert "sizes are metres" in capsys.readouterr().err
     assert not (tmp_path / "mm.onnx").exists()
+
+
+@pytest.fixture(scope="module")
+def grasp_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("progress") / "g.npz"
+    GraspSet(*generate(60, seed=5), source="test").save(path)
+    return path
+
+
+def test_the_tqdm_bar_counts_every_epoch_and_ends_its_line() -> None:
+    out = io.StringIO()
+    train(SMALL, replace(QUICK, epochs=3), progress=out, style="tqdm")
+    final = out.getvalue().split("\r")[-1]
+    assert "3/3" in final and "epoch" in final and "loss" in final and final.endswith("\n")
+    assert "[" + "#" * 30 + "]" not in out.getvalue()  # tqdm's bar, not the text one
+
+
+def test_auto_draws_only_on_a_terminal_and_tqdm_only_when_installed(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    leader, follower = os.openpty()
+    with os.fdopen(follower, "w") as terminal:
+        assert choose_progress("auto", terminal) == (terminal, "tqdm")
+        file = io.StringIO()
+        assert choose_progress("auto", file) == (None, "plain")  # a log or a pipe: no bar
+        assert choose_progress("plain", file) == (file, "plain")
+        assert choose_progress("tqdm", file) == (file, "tqdm")
+        assert choose_progress("none", terminal) == (None, "plain")
+        monkeypatch.setitem(sys.modules, "tqdm", None)  # tqdm not installed
+        assert not has_tqdm()
+        assert choose_progress("auto", terminal) == (terminal, "plain")
+        with pytest.raises(ValueError, match=r"rh8d-sdk\[progress\]"):
+            choose_progress("tqdm", terminal)
+    os.close(leader)
+
+
+@pytest.mark.parametrize(("options", "drawn"), [
+    ([], ""),  # stderr is not a terminal here: auto draws nothing
+    (["--quiet"], ""),
+    (["--progress", "none"], ""),
+    (["--progress", "plain"], "[" + "#" * 30 + "] 2/2 loss"),
+    (["--progress", "tqdm"], "2/2"),
+])
+def test_synergy_train_draws_its_bar_on_stderr_as_asked(
+        options: list[str], drawn: str, grasp_file: Path, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["train", str(grasp_file), "--out", str(tmp_path / "m.onnx"), "--epochs", "2",
+                 "--size-range", "0.03", "0.1", *options]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("trained 2 epochs") and len(out.splitlines()) == 2  # the report only
+    assert drawn in err if drawn else err == ""
+
+
+def test_synergy_train_progress_tqdm_without_tqdm_is_one_line(
+        grasp_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "tqdm", None)
+    assert main(["train", str(grasp_file), "--out", str(tmp_path / "m.onnx"), "--epochs", "1",
+                 "--progress", "tqdm"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line == ("synergy train: error: --progress tqdm needs tqdm: pip install "
+                    "'rh8d-sdk[progress]'")
+    assert not (tmp_path / "m.onnx").exists()
