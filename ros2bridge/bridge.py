@@ -31,7 +31,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from cyclonedds.core import ReadCondition, SampleState, WaitSet
+from cyclonedds.core import DDSException, ReadCondition, SampleState, WaitSet
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
@@ -57,6 +57,7 @@ from ros2bridge.commands import (
     parse_grasp_command,
 )
 from ros2bridge.dds import dds_topic, qos_profiles
+from ros2bridge.errors import BridgeError
 from seriallink import LinkError
 
 _log = logging.getLogger(__name__)
@@ -145,14 +146,20 @@ class Bridge:
         self._stop = threading.Event()
         self._closed = False
         self._open_dds(domain, urdf)
-        self._threads = [threading.Thread(target=self._serve, name="ros2-state", daemon=True),
-                         threading.Thread(target=self._sense, name="ros2-sensors", daemon=True)]
+        #: What stopped a thread of the bridge (a bug): the bridge then stops (:meth:`wait`).
+        self.error: BaseException | None = None
+        self._threads = [threading.Thread(target=self._guarded, args=(f,), name=n, daemon=True)
+                         for f, n in ((self._serve, "ros2-state"), (self._sense, "ros2-sensors"))]
 
     # -- DDS ------------------------------------------------------------------------------
 
     def _open_dds(self, domain: int, urdf: str) -> None:
         qos = qos_profiles()
-        self.participant = DomainParticipant(domain)
+        try:
+            self.participant = DomainParticipant(domain)
+        except DDSException as err:
+            raise BridgeError(f"Cyclone DDS could not join domain {domain} (check "
+                              f"CYCLONEDDS_URI and ROS_DOMAIN_ID): {err}") from None
         dp, t = self.participant, self.topics
 
         def writer(name: str, kind: type[Any], profile: str) -> DataWriter[Any]:
@@ -205,10 +212,18 @@ class Bridge:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def wait(self) -> None:
-        """Block until :meth:`close` (from another thread or a signal handler)."""
-        while not self._stop.wait(0.5):
-            pass
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Block until the bridge stops (closed, or a thread failed: see ``error``) or
+        ``timeout_s`` passes; whether it stopped."""
+        return self._stop.wait(timeout_s)
+
+    def _guarded(self, run: Callable[[], None]) -> None:
+        try:
+            run()
+        except BaseException as err:
+            _log.exception("the ROS 2 bridge stopped")
+            self.error = err
+            self._stop.set()
 
     def _serve(self) -> None:
         period = 1.0 / self.rate_hz
@@ -322,6 +337,9 @@ class Bridge:
     def _send(self, command: JointCommand) -> None:
         try:
             self.hand.command(command.targets, command.speed)
+        except ValueError:  # what RH8D.command refuses (checked above already)
+            self._refuse(Refusal.MALFORMED)
+            return
         except (RH8DError, LinkError, OSError) as err:
             self._refuse(Refusal.HAND_UNAVAILABLE)
             self._hand_failed(err)

@@ -122,10 +122,12 @@ def _serve(args: argparse.Namespace, options: _Options) -> int:
         print(f"rh8d ros2: domain {domain}, topics under {args.namespace}, "
               f"hand {ports[0]}, sensors {ports[1]}", flush=True)
         try:
-            while not done.wait(0.5):
+            while not done.wait(0.2) and not bridge.wait(0.0):
                 pass
         except KeyboardInterrupt:
             pass
+        if bridge.error is not None:
+            raise BridgeError(f"the bridge stopped: {bridge.error!r}")
     finally:
         signal.signal(signal.SIGTERM, previous)
         stack.close()

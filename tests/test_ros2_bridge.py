@@ -407,7 +407,9 @@ def test_a_killed_virtual_hand_shows_in_diagnostics_within_a_second(client: Clie
         def lost(array: DiagnosticArray_) -> bool:
             return _status(array, "rh8d: hand").level_ == msgs.ERROR
         array = client.wait_for("/killed/diagnostics", DiagnosticArray_, lost, 3.0)
-        assert time.monotonic() - killed < 1.0
+        # within the second with room to spare: a link change is published at
+        # once, not with the next 1 Hz diagnostics
+        assert time.monotonic() - killed < 0.5
         assert "link lost" in _status(array, "rh8d: hand").message_
     finally:
         hand.kill()
