@@ -21,8 +21,8 @@ import experiments.report
 import fts3.cli
 import handsim.cli
 import rh8d.cli
-import viewer.cli
 import ros2bridge.cli
+import viewer.cli
 from controller.params import ParamsError
 from controller.runlog import RunLogError
 from fts3.errors import FTS3Error
@@ -53,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     handsim.cli.register(commands)
+    viewer.cli.add_sim_options(commands.choices["sim"])  # --foxglove (handsim has no viewer)
     rh8d.cli.register(commands)
     fts3.cli.register(commands)
     experiments.doctor.register(commands)
@@ -92,6 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="run nothing: rebuild the success table, heatmap and failures "
                        "(sweep_table.md, sweep_heatmap.png, sweep_failures.md) from "
                        "DIR/sweep.csv, beside it")
+    sweep.add_argument("--progress", choices=("auto", "tqdm", "plain", "none"), default="auto",
+                       help="the runs' progress bar on stderr: auto (default) draws one only "
+                       "when stderr is a terminal, tqdm's if it is installed (the progress "
+                       "extra), else a text bar; tqdm or plain draw that bar even into a file "
+                       "or a pipe; none draws nothing")
     sweep.set_defaults(handler=_sweep)
     return parser
 
@@ -132,11 +138,16 @@ def _sweep(args: argparse.Namespace) -> int:
         runner = partial(sweep_ray.run_ray, address=args.ray, workers=args.workers,
                          run_timeout_s=args.run_timeout)
         ray_failures = (sweep_ray.RayUnavailable,)
+    try:
+        stream, style = sweep.choose_progress(args.progress, sys.stderr)
+    except ValueError as err:
+        raise UsageError(str(err)) from None
     selected = sweep.cases(args.objects, args.frictions or sweep.FRICTIONS,
                            args.controllers or sweep.CONTROLLERS)
     out = Path(args.out)
     try:
-        rows = sweep.run_sweep(selected, out, runner=runner, resume=args.resume)
+        rows = sweep.run_sweep(selected, out, stream, runner=runner, resume=args.resume,
+                               style=style)
     except sweep_table.TableError as err:
         raise UsageError(f"argument --resume: {err}") from None
     except ray_failures as err:

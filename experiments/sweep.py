@@ -26,7 +26,7 @@ from collections.abc import Callable, Generator, Iterable, Sequence
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import Any, Literal, TextIO
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -174,16 +174,48 @@ def _finite_or_zero(value: float) -> float:
     return value if math.isfinite(value) else 0.0
 
 
+#: How the sweep's progress bar is drawn: tqdm's (the ``progress`` extra) or a text line.
+BarStyle = Literal["tqdm", "plain"]
+#: ``rh8d sweep --progress``: ``auto`` draws a bar only on a terminal (tqdm's when it is
+#: installed), ``tqdm`` or ``plain`` whatever the stream, ``none`` nothing.
+PROGRESS_CHOICES = ("auto", "tqdm", "plain", "none")
+
+
+def choose_progress(choice: str, stream: TextIO) -> tuple[TextIO | None, BarStyle]:
+    """The stream (None: no bar) and style a ``--progress`` choice gives on ``stream``;
+    ValueError, saying what to install, for ``tqdm`` without tqdm."""
+    if choice not in PROGRESS_CHOICES:
+        raise ValueError(f"progress must be one of {', '.join(PROGRESS_CHOICES)}, got {choice!r}")
+    if choice == "none" or (choice == "auto" and not stream.isatty()):
+        return None, "plain"
+    try:
+        import tqdm  # noqa: F401
+    except ImportError:
+        if choice == "tqdm":
+            raise ValueError("--progress tqdm needs tqdm: pip install 'rh8d-sdk[progress]'") \
+                from None
+        return stream, "plain"
+    return stream, "plain" if choice == "plain" else "tqdm"
+
+
 class _Progress:
-    """A one-line progress bar on ``stream``: [#####.....] 12/40, elapsed and estimated
-    time left, failures, the largest peak memory of a worker so far."""
+    """A one-line progress bar on ``stream`` (None: none): [#####.....] 12/40, elapsed and
+    estimated time left, failures, the largest peak memory of a worker so far; or tqdm's bar
+    with the same failures and memory after it."""
 
     WIDTH = 30
 
-    def __init__(self, total: int, done: int, stream: TextIO) -> None:
+    def __init__(self, total: int, done: int, stream: TextIO | None,
+                 style: BarStyle = "plain") -> None:
         self.total, self.done, self.stream = total, done, stream
         self.started, self.ran, self.failed = time.perf_counter(), 0, 0
         self.peak_mb = math.nan
+        self._tqdm: Any = None
+        if stream is not None and style == "tqdm":
+            from tqdm import tqdm
+
+            self._tqdm = tqdm(total=total, initial=done, file=stream, unit="run",
+                              dynamic_ncols=True)
         self.show()
 
     def add(self, finished: Finished) -> None:
@@ -191,31 +223,48 @@ class _Progress:
         self.ran += 1
         self.failed += bool(finished.row.get("error"))
         self.peak_mb = max(self.peak_mb, finished.peak_rss_mb, key=_finite_or_zero)
+        if self._tqdm is not None:
+            self._tqdm.set_postfix_str(", ".join(self._notes()), refresh=False)
+            self._tqdm.update(1)
         self.show()
 
+    def _notes(self) -> list[str]:
+        notes = [f"{self.failed} failed"] if self.failed else []
+        if math.isfinite(self.peak_mb):
+            notes.append(f"worker peak {self.peak_mb:.0f} MB")
+        return notes
+
     def show(self) -> None:
+        if self.stream is None or self._tqdm is not None:
+            return
         total, done = self.total, self.done
         filled = round(self.WIDTH * done / total) if total else self.WIDTH
         elapsed = time.perf_counter() - self.started
         left = elapsed / self.ran * (total - done) if self.ran else math.nan
         line = (f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total} "
                 f"{elapsed:5.0f} s, ~{left:4.0f} s left")
-        if self.failed:
-            line += f", {self.failed} failed"
-        if math.isfinite(self.peak_mb):
-            line += f", worker peak {self.peak_mb:.0f} MB"
-        self.stream.write(line)
+        self.stream.write("".join([line, *(f", {note}" for note in self._notes())]))
         self.stream.flush()
 
+    def close(self) -> None:
+        """End the bar's line (tqdm's too), also when the sweep stops early."""
+        if self._tqdm is not None:
+            self._tqdm.close()
+        elif self.stream is not None:
+            self.stream.write("\n")
+            self.stream.flush()
 
-def run_sweep(selected: Sequence[Case], out_dir: Path, stream: TextIO = sys.stderr,
-              runner: Runner = in_process, resume: bool = False) -> list[Row]:
+
+def run_sweep(selected: Sequence[Case], out_dir: Path, stream: TextIO | None = sys.stderr,
+              runner: Runner = in_process, resume: bool = False,
+              style: BarStyle = "plain") -> list[Row]:
     """Run the cases, write ``sweep.csv``, ``sweep.png`` and the report
     (:mod:`experiments.sweep_report`) in ``out_dir``; the table's rows.
 
     Each row is appended to ``sweep.csv`` as its run ends; at the end the table is
     rewritten in case order and charted. With ``resume``, the cases already in an existing
     ``sweep.csv`` are kept and not run again (rows of other cases in it are kept too).
+    The progress bar goes to ``stream`` (None: no bar) in ``style``.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "sweep.csv"
@@ -225,12 +274,14 @@ def run_sweep(selected: Sequence[Case], out_dir: Path, stream: TextIO = sys.stde
     rows = list(kept)
     # The runner first: one that cannot start (no cluster) leaves the table as it was.
     with closing(runner(todo, out_dir / "runs")) as results, Journal(path, kept) as journal:
-        progress = _Progress(len(selected), len(selected) - len(todo), stream)
-        for finished in results:
-            journal.add(finished.row)
-            rows.append(finished.row)
-            progress.add(finished)
-    stream.write("\n")
+        progress = _Progress(len(selected), len(selected) - len(todo), stream, style)
+        try:
+            for finished in results:
+                journal.add(finished.row)
+                rows.append(finished.row)
+                progress.add(finished)
+        finally:
+            progress.close()
     rows = in_case_order(rows, [case.key for case in selected])
     write_csv(rows, path)
     chart(rows, out_dir / "sweep.png")
