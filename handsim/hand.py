@@ -37,7 +37,7 @@ import math
 import signal
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import FrameType
 from typing import TYPE_CHECKING
 
@@ -317,8 +317,10 @@ def _check_ids(args: argparse.Namespace) -> None:
                              f"{ids[1]}-{ids[-1]}")
 
 
-def run(args: argparse.Namespace) -> int:
-    """Serve one virtual hand until SIGINT or SIGTERM; print its ports first.
+def run(args: argparse.Namespace,
+        on_ready: Callable[[VirtualHand], None] | None = None) -> int:
+    """Serve one virtual hand until SIGINT or SIGTERM; print its ports first (then call
+    ``on_ready(hand)``, e.g. to start a live view on them).
 
     Arguments that do not fit the hand raise :class:`~rh8d.cli_args.UsageError` (exit 2).
     """
@@ -340,6 +342,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"control: {hand.control_port}", flush=True)
         if hand.sensor_port is not None:
             print(f"sensors: {hand.sensor_port}", flush=True)
+        if on_ready is not None:
+            on_ready(hand)
         hand.wait()
     return 0
 

@@ -134,6 +134,8 @@ def test_the_server_listens_on_loopback_unless_told() -> None:
 
     run = experiment_parser(EXPERIMENTS["pick_and_place"]).parse_args([])
     assert (run.foxglove, run.host, run.foxglove_port) == (False, "127.0.0.1", 8765)
+    sim = parser.parse_args(["sim"])
+    assert (sim.foxglove, sim.host, sim.foxglove_port) == (False, "127.0.0.1", 8765)
 
 
 def test_without_the_sdk_a_one_line_error_says_what_to_install(

@@ -109,3 +109,51 @@ def live_factory(factory: Callable[..., Any], args: argparse.Namespace,
             loop.add_scene_listener(view.publish)
         return controller
     return make
+
+
+def add_sim_options(sim: argparse.ArgumentParser) -> None:
+    """Give ``rh8d sim`` the ``--foxglove`` options: the virtual hand it serves is then also
+    streamed live, read through the drivers on its own ports as ``rh8d view`` reads it."""
+    add_server_arguments(sim, switch=True)
+    serve = sim.get_default("handler")
+
+    def handler(args: argparse.Namespace) -> int:
+        if not args.foxglove:
+            result: int = serve(args)
+            return result
+        if not args.sensors:
+            from rh8d.cli_args import UsageError
+
+            raise UsageError("argument --foxglove: the view streams the fingertip sensors "
+                             "too (drop --no-sensors)")
+        import_foxglove_first()
+        from handsim import hand as virtual_hand
+
+        def ready(hand: Any) -> None:
+            threading.Thread(target=_view_ports, args=(args, hand), name="live-view",
+                             daemon=True).start()
+        return virtual_hand.run(args, on_ready=ready)
+    sim.set_defaults(handler=handler)
+
+
+def import_foxglove_first() -> None:
+    """Fail before anything starts when the SDK is missing (one line, exit 1)."""
+    from viewer.live import import_foxglove
+
+    import_foxglove()
+
+
+def _view_ports(args: argparse.Namespace, served: Any) -> None:
+    """Stream the hand served on ``served``'s ports until it closes (its ports go away)."""
+    from fts3 import FTS3
+    from rh8d.hand import RH8D
+
+    side: Side = args.side
+    try:
+        with RH8D.open(served.control_port) as hand, FTS3(served.sensor_port) as sensors, \
+                start_live_view(args, side, hand, sensors) as view:
+            stream_hand(hand, sensors, view.publish, side=side)
+    except Exception as err:  # the server could not start, or the hand's ports went away
+        closing = getattr(served, "_closed", None)  # Ctrl-C closed the hand: nothing to say
+        if closing is None or not closing.is_set():
+            print(f"rh8d sim: live view stopped: {err}", file=sys.stderr, flush=True)
