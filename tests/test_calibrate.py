@@ -255,3 +255,24 @@ def test_a_plausible_range_maps_its_ends_onto_the_joint_limits(start: int, span:
     assert joint.current_limit_ma == base.joints["index_flexion"].current_limit_ma
     with pytest.raises(RangeError, match="reversed"):  # the other sense: refused
         calibration_from_ranges(base, [JointRange("index_flexion", high, low)])
+
+
+def test_by_hand_on_a_terminal_redraws_a_table_of_every_joint(tmp_path: Path) -> None:
+    """stderr a terminal (a pty): the table of lowest, present and highest ticks is redrawn
+    in place; stdin closed at once ends the recording."""
+    from rh8d.cli import _record_by_hand
+
+    leader, follower = os.openpty()
+    read, write = os.pipe()
+    os.close(write)  # the end of stdin: as Enter
+    with VirtualHand(paced=False, sensors=False, transport="memory",
+                     external_clock=True) as limp, RH8D.open(limp.control_port) as rh8d, \
+            os.fdopen(read) as stdin, os.fdopen(follower, "w") as terminal:
+        ranges = _record_by_hand(rh8d, ("index_flexion", "wrist_rotation"), stdin, terminal)
+    shown = os.read(leader, 65536).decode()
+    os.close(leader)
+    assert [r.joint for r in ranges] == ["index_flexion", "wrist_rotation"]
+    assert "press Enter" in shown
+    rows = [line for line in shown.split("\x1b[2K") if line.startswith(("index", "wrist"))]
+    assert rows[0].startswith("index_flexion        min    0  now    0  max    0  range    0")
+    assert rows[1].startswith("wrist_rotation       min 2048  now 2048  max 2048")
