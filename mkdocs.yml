@@ -29,6 +29,7 @@ nav:
       - controller: guide/controller.md
       - virtual hand (handsim): guide/virtual.md
       - hand models (URDF, MJCF): guide/models.md
+      - live view and logs in Foxglove: guide/view.md
       - experiments: guide/experiments.md
       - sweeps: guide/sweep.md
   - Hardware and tuning:
@@ -44,6 +45,7 @@ nav:
       - synergy: reference/synergy.md
       - controller: reference/controller.md
       - virtual hand (handsim): reference/virtual.md
+      - viewer (live view): reference/viewer.md
       - experiments: reference/experiments.md
   - Contracts: CONTRACTS.md
 
