@@ -162,5 +162,9 @@ class Calibration(BaseModel):
         it, renamed over it): an interrupted save never leaves half a calibration."""
         path = Path(path)
         partial = path.with_name(f".{path.name}.partial")
-        partial.write_text(self.model_dump_json(indent=2) + "\n")
-        os.replace(partial, path)
+        try:
+            partial.write_text(self.model_dump_json(indent=2) + "\n")
+            os.replace(partial, path)
+        except BaseException:
+            partial.unlink(missing_ok=True)
+            raise

@@ -276,3 +276,13 @@ def test_by_hand_on_a_terminal_redraws_a_table_of_every_joint(tmp_path: Path) ->
     rows = [line for line in shown.split("\x1b[2K") if line.startswith(("index", "wrist"))]
     assert rows[0].startswith("index_flexion        min    0  now    0  max    0  range    0")
     assert rows[1].startswith("wrist_rotation       min 2048  now 2048  max 2048")
+
+
+def test_a_save_that_fails_leaves_no_partial_file(tmp_path: Path) -> None:
+    (tmp_path / "cal.json").mkdir()  # a directory in the file's place: the rename fails
+    (tmp_path / "cal.json" / "keep").write_text("")
+    with pytest.raises(OSError):
+        Calibration().save(tmp_path / "cal.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cal.json"]
+    Calibration().save(tmp_path / "other.json")
+    assert Calibration.load(tmp_path / "other.json") == Calibration()
