@@ -125,6 +125,9 @@ def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
     if args.step_s is not None and args.port is None:
         return usage("argument --step-s: it times the operator's steps on a real hand "
                      "(give --port and --sensor-port)")
+    if args.foxglove and args.port is not None:
+        return usage("argument --foxglove: the live view streams virtual runs (a real hand's "
+                     "run log carries the same channels; open it in Foxglove afterwards)")
     if args.port is not None and args.step_s is None and not _interactive():
         return usage("stdin is not a terminal: run it interactively or give --step-s S")
     try:

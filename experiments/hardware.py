@@ -27,6 +27,7 @@ from controller.runlog import Run
 from experiments.outcome import GRASP_SIZE_MM, GRIPPED, MODE_CHANGES, Outcome
 from experiments.rig import STALE_AFTER_S, params_for
 from fts3 import FTS3
+from handsim.model import urdf_path
 from synergy import PostureDecoder
 
 #: The fingers each grasp type holds the object with, as the operator is told.
@@ -114,6 +115,7 @@ def run_on_hardware(experiment: object, config: object,
         sensors.calibrate()
         loop = GraspLoop(hand, sensors, decoder, FixedArmPose(), params=params, log=log,
                          frame_timeout_s=STALE_AFTER_S, keep_history=True)
+        loop.describe_scene(urdf=urdf_path("right").read_text())  # Foxglove draws the hand
         with loop:
             loop.start()
             operator(steps[0])

@@ -8,6 +8,7 @@ import json
 import math
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -339,6 +340,39 @@ def test_the_log_file_is_what_the_mcap_writer_writes(
     for channel, time, data, sequence in messages:
         mine.message(channel, time, data, sequence)
         writer.add_message(channel, time, data, time, sequence)
+    mine.finish()
+    writer.finish()  # type: ignore[no-untyped-call]
+    assert ours.getvalue() == theirs.getvalue()
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 2000),
+       st.lists(st.one_of(
+           st.tuples(st.just("message"), st.integers(1, 2), st.integers(0, 2**40),
+                     st.binary(max_size=200)),
+           st.tuples(st.just("attachment"), st.text(min_size=1, max_size=12),
+                     st.integers(0, 2**40), st.binary(max_size=500))), max_size=30))
+def test_attachments_are_written_as_the_mcap_writer_writes_them(
+    chunk_size: int, records: list[tuple[str, Any, int, bytes]]
+) -> None:
+    """Attachments between the messages (the URDF of a run log) give mcap.Writer's file,
+    byte for byte: the records, their index and the statistics' count."""
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    mine = _McapFile(ours, chunk_size, "", "lib")
+    writer = Writer(theirs, chunk_size=chunk_size)
+    writer.start(profile="", library="lib")
+    mine.schema("", "", b"")
+    writer.register_schema("", "", b"")
+    for topic in ("/a", "/b"):
+        mine.channel(topic, "json", 1)
+        writer.register_channel(topic, "json", 1)
+    for sequence, (kind, what, time, data) in enumerate(records):
+        if kind == "message":
+            mine.message(what, time, data, sequence)
+            writer.add_message(what, time, data, time, sequence)
+        else:
+            mine.attachment(time, what, "application/xml", data)
+            writer.add_attachment(time, time, what, "application/xml", data)
     mine.finish()
     writer.finish()  # type: ignore[no-untyped-call]
     assert ours.getvalue() == theirs.getvalue()

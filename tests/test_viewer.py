@@ -17,7 +17,15 @@ from typing import Any
 
 import pytest
 
-from controller.scene import FINGERTIPS, FORCES, JOINT_STATES, ROBOT_DESCRIPTION, SCHEMAS
+from controller.scene import (
+    FINGERTIPS,
+    FORCES,
+    GRASP,
+    JOINT_STATES,
+    OBJECT,
+    ROBOT_DESCRIPTION,
+    SCHEMAS,
+)
 from experiments.command import build_parser, main
 from fts3 import FTS3
 from handsim.model import urdf_path
@@ -150,3 +158,32 @@ def test_without_the_sdk_a_one_line_error_says_what_to_install(
                      "--foxglove-port", "0", "--duration", "0.1"])
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1 and INSTALL_HINT in err
+
+
+def test_an_experiment_with_foxglove_streams_its_loop(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        tmp_path: Any) -> None:
+    """``--foxglove`` on an experiment starts a server on loopback and the grasp loop
+    publishes its standard channels there, the grasp channel included; with a real hand's
+    ports it is a usage error."""
+    from experiments import EXPERIMENTS
+    from experiments.cli import main as run_program
+
+    published: dict[str, int] = {}
+    original = LiveView.publish
+
+    def counting(self: LiveView, time_s: float, messages: Any) -> None:
+        for topic, _ in messages:
+            published[topic] = published.get(topic, 0) + 1
+        original(self, time_s, messages)
+    monkeypatch.setattr(LiveView, "publish", counting)
+    code = run_program(EXPERIMENTS["pick_and_place"],
+                       ["--foxglove", "--foxglove-port", "0", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 0 and "foxglove: ws://127.0.0.1:" in err
+    assert published[GRASP] > 100 and published[FORCES] == published[GRASP]
+    assert published[OBJECT] == published[GRASP]
+    code = run_program(EXPERIMENTS["pick_and_place"],
+                       ["--foxglove", "--port", "a", "--sensor-port", "b", "--step-s", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "--foxglove" in err
