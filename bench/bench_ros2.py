@@ -59,7 +59,7 @@ def _wait(waitset: WaitSet, reader: DataReader[Any], index: int, done: Any,
     while time.perf_counter() < deadline:
         waitset.wait(duration(milliseconds=50))
         for sample in reader.take(16):
-            if done(sample.position_[index]):
+            if done(sample.position[index]):
                 return time.perf_counter()
     return None
 
@@ -91,7 +91,7 @@ def main() -> None:
         while index is None:  # the bridge is up and matched
             goal_ws.wait(duration(seconds=1))
             for sample in goals.take(16):
-                index = list(sample.name_).index(JOINT)
+                index = list(sample.name).index(JOINT)
         to_goal: list[float] = []
         to_motion: list[float] = []
         lost = 0

@@ -310,7 +310,7 @@ class Bridge:
                 self._joint_command(sample)
         for sample in self._grasp_commands.take(16):
             if isinstance(sample, msgs.String):
-                self._grasp_command(sample.data_)
+                self._grasp_command(sample.data)
 
     def _refuse(self, why: Refusal) -> None:
         self.counts[why.value] += 1
@@ -318,10 +318,10 @@ class Bridge:
 
     def _joint_command(self, msg: msgs.JointState) -> None:
         self.counts["received"] += 1
-        stamp = msg.header_.stamp_
+        stamp = msg.header.stamp
         checked = check_joint_command(
-            list(msg.name_), list(msg.position_), list(msg.velocity_),
-            stamp.sec_ + stamp.nanosec_ * 1e-9, time.time(), self.hand.joint_names,
+            list(msg.name), list(msg.position), list(msg.velocity),
+            stamp.sec + stamp.nanosec * 1e-9, time.time(), self.hand.joint_names,
             self.max_age_s)
         if isinstance(checked, Refusal):
             self._refuse(checked)

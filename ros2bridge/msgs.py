@@ -1,14 +1,17 @@
-"""The ROS 2 messages the bridge speaks, as DDS types named and laid out as ROS 2 generates them.
+"""The ROS 2 messages the bridge speaks: DDS types named and laid out as ROS 2 has them on the wire.
 
 Written once from the ``.msg`` definitions of ROS 2's ``common_interfaces`` and
-``builtin_interfaces`` (Humble and Jazzy have the same fields for these): each ``.msg`` field,
-in its order, becomes a struct member of the matching IDL type, named with a trailing
-underscore, in the module ``<package>::msg::dds_`` under the name ``<Type>_``, as
-``rosidl_generator_dds_idl`` writes the DDS IDL and as ``rmw_cyclonedds_cpp`` names the
-types on the wire (``sensor_msgs::msg::dds_::JointState_``). The structs are final
-(plain CDR, XCDR1, the encoding ROS 2 uses); ``byte`` is an octet, ``float64`` a double.
-Only the member order and types reach the wire; the names are there for the type
-information and for readability.
+``builtin_interfaces`` (Humble and Jazzy have the same fields for these): each ``.msg``
+field, in its order, becomes a struct member of the matching IDL type, in a struct named
+``<package>::msg::dds_::<Type>_`` (``sensor_msgs::msg::dds_::JointState_``), the name
+``rmw_cyclonedds_cpp`` gives the type on the wire. The structs are final: plain CDR
+(XCDR1), what ROS 2 writes; ``float64`` is a double, ``byte`` one unsigned byte.
+
+Only the type name, the member order and the members' types reach the wire. Humble's and
+Jazzy's ``rmw_cyclonedds_cpp`` register no type information, so endpoints match on the type
+name alone. Members are named as the ``.msg`` fields (as in ROS 2's introspection type
+support, from which newer ``rmw_cyclonedds_cpp`` sources build their dynamic types), not
+with the trailing underscore of ``rosidl_generator_dds_idl``'s IDL.
 """
 
 
@@ -16,7 +19,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import byte, float64, int32, uint32
+from cyclonedds.idl.types import float64, int32, uint8, uint32
 
 if TYPE_CHECKING:  # what a sample holds; Cyclone DDS reads the IDL sequence below
     seq = list
@@ -28,23 +31,23 @@ else:
 class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
     """builtin_interfaces/Time: ``int32 sec``, ``uint32 nanosec``."""
 
-    sec_: int32 = 0
-    nanosec_: uint32 = 0
+    sec: int32 = 0
+    nanosec: uint32 = 0
 
 
 @dataclass
 class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
     """std_msgs/Header: ``builtin_interfaces/Time stamp``, ``string frame_id``."""
 
-    stamp_: Time = field(default_factory=Time)
-    frame_id_: str = ""
+    stamp: Time = field(default_factory=Time)
+    frame_id: str = ""
 
 
 @dataclass
 class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
     """std_msgs/String: ``string data``."""
 
-    data_: str = ""
+    data: str = ""
 
 
 @dataclass
@@ -52,44 +55,44 @@ class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
     """sensor_msgs/JointState: ``std_msgs/Header header``, ``string[] name``,
     ``float64[] position``, ``float64[] velocity``, ``float64[] effort``."""
 
-    header_: Header = field(default_factory=Header)
-    name_: seq[str] = field(default_factory=list)
-    position_: seq[float64] = field(default_factory=list)
-    velocity_: seq[float64] = field(default_factory=list)
-    effort_: seq[float64] = field(default_factory=list)
+    header: Header = field(default_factory=Header)
+    name: seq[str] = field(default_factory=list)
+    position: seq[float64] = field(default_factory=list)
+    velocity: seq[float64] = field(default_factory=list)
+    effort: seq[float64] = field(default_factory=list)
 
 
 @dataclass
 class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
     """geometry_msgs/Vector3: ``float64 x``, ``float64 y``, ``float64 z``."""
 
-    x_: float64 = 0.0
-    y_: float64 = 0.0
-    z_: float64 = 0.0
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
 
 
 @dataclass
 class Wrench(IdlStruct, typename="geometry_msgs::msg::dds_::Wrench_"):
     """geometry_msgs/Wrench: ``Vector3 force``, ``Vector3 torque``."""
 
-    force_: Vector3 = field(default_factory=Vector3)
-    torque_: Vector3 = field(default_factory=Vector3)
+    force: Vector3 = field(default_factory=Vector3)
+    torque: Vector3 = field(default_factory=Vector3)
 
 
 @dataclass
 class WrenchStamped(IdlStruct, typename="geometry_msgs::msg::dds_::WrenchStamped_"):
     """geometry_msgs/WrenchStamped: ``std_msgs/Header header``, ``Wrench wrench``."""
 
-    header_: Header = field(default_factory=Header)
-    wrench_: Wrench = field(default_factory=Wrench)
+    header: Header = field(default_factory=Header)
+    wrench: Wrench = field(default_factory=Wrench)
 
 
 @dataclass
 class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
     """diagnostic_msgs/KeyValue: ``string key``, ``string value``."""
 
-    key_: str = ""
-    value_: str = ""
+    key: str = ""
+    value: str = ""
 
 
 #: diagnostic_msgs/DiagnosticStatus's levels (its ``byte`` constants).
@@ -101,11 +104,11 @@ class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnost
     """diagnostic_msgs/DiagnosticStatus: ``byte level``, ``string name``, ``string message``,
     ``string hardware_id``, ``KeyValue[] values``."""
 
-    level_: byte = OK
-    name_: str = ""
-    message_: str = ""
-    hardware_id_: str = ""
-    values_: seq[KeyValue] = field(default_factory=list)
+    level: uint8 = OK
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: seq[KeyValue] = field(default_factory=list)
 
 
 @dataclass
@@ -113,8 +116,8 @@ class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnosti
     """diagnostic_msgs/DiagnosticArray: ``std_msgs/Header header``,
     ``DiagnosticStatus[] status``."""
 
-    header_: Header = field(default_factory=Header)
-    status_: seq[DiagnosticStatus] = field(default_factory=list)
+    header: Header = field(default_factory=Header)
+    status: seq[DiagnosticStatus] = field(default_factory=list)
 
 
 def stamp(seconds: float) -> Time:

@@ -28,7 +28,7 @@ cyclonedds = pytest.importorskip("cyclonedds")
 from cyclonedds.core import Policy  # noqa: E402
 from cyclonedds.domain import Domain, DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
-from cyclonedds.idl.types import byte, float64, int32, sequence, uint32  # noqa: E402
+from cyclonedds.idl.types import float64, int32, sequence, uint8, uint32  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.qos import Qos  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
@@ -44,72 +44,72 @@ DOMAIN = 20 + os.getpid() % 80
 FINGERS = ("thumb", "index", "middle", "ring", "little")
 
 
-# -- the client's own types, from the .msg files (rosidl's DDS names) -------------------------
+# -- the client's own types, from the .msg files (ROS 2's DDS type names) ---------------------
 
 @dataclass
 class Time_(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec_: int32 = 0
-    nanosec_: uint32 = 0
+    sec: int32 = 0
+    nanosec: uint32 = 0
 
 
 @dataclass
 class Header_(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp_: Time_ = field(default_factory=Time_)
-    frame_id_: str = ""
+    stamp: Time_ = field(default_factory=Time_)
+    frame_id: str = ""
 
 
 @dataclass
 class String_(IdlStruct, typename="std_msgs::msg::dds_::String_"):
-    data_: str = ""
+    data: str = ""
 
 
 @dataclass
 class JointState_(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    header_: Header_ = field(default_factory=Header_)
-    name_: sequence[str] = field(default_factory=list)
-    position_: sequence[float64] = field(default_factory=list)
-    velocity_: sequence[float64] = field(default_factory=list)
-    effort_: sequence[float64] = field(default_factory=list)
+    header: Header_ = field(default_factory=Header_)
+    name: sequence[str] = field(default_factory=list)
+    position: sequence[float64] = field(default_factory=list)
+    velocity: sequence[float64] = field(default_factory=list)
+    effort: sequence[float64] = field(default_factory=list)
 
 
 @dataclass
 class Vector3_(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
-    x_: float64 = 0.0
-    y_: float64 = 0.0
-    z_: float64 = 0.0
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
 
 
 @dataclass
 class Wrench_(IdlStruct, typename="geometry_msgs::msg::dds_::Wrench_"):
-    force_: Vector3_ = field(default_factory=Vector3_)
-    torque_: Vector3_ = field(default_factory=Vector3_)
+    force: Vector3_ = field(default_factory=Vector3_)
+    torque: Vector3_ = field(default_factory=Vector3_)
 
 
 @dataclass
 class WrenchStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::WrenchStamped_"):
-    header_: Header_ = field(default_factory=Header_)
-    wrench_: Wrench_ = field(default_factory=Wrench_)
+    header: Header_ = field(default_factory=Header_)
+    wrench: Wrench_ = field(default_factory=Wrench_)
 
 
 @dataclass
 class KeyValue_(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
-    key_: str = ""
-    value_: str = ""
+    key: str = ""
+    value: str = ""
 
 
 @dataclass
 class DiagnosticStatus_(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
-    level_: byte = 0
-    name_: str = ""
-    message_: str = ""
-    hardware_id_: str = ""
-    values_: sequence[KeyValue_] = field(default_factory=list)
+    level: uint8 = 0
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: sequence[KeyValue_] = field(default_factory=list)
 
 
 @dataclass
 class DiagnosticArray_(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
-    header_: Header_ = field(default_factory=Header_)
-    status_: sequence[DiagnosticStatus_] = field(default_factory=list)
+    header: Header_ = field(default_factory=Header_)
+    status: sequence[DiagnosticStatus_] = field(default_factory=list)
 
 
 # rclpy's profiles, spelled out here
@@ -285,19 +285,19 @@ def _now() -> Time_:
 
 
 def _values(status: DiagnosticStatus_) -> dict[str, str]:
-    return {kv.key_: kv.value_ for kv in status.values_}
+    return {kv.key: kv.value for kv in status.values}
 
 
 def _status(array: DiagnosticArray_, name: str) -> DiagnosticStatus_:
-    return next(s for s in array.status_ if s.name_ == name)
+    return next(s for s in array.status if s.name == name)
 
 
 def test_joint_states_carry_the_eight_joints(client: Client, sim_bridge: Path) -> None:
     state = client.wait_for("/rh8d/joint_states", JointState_, lambda s: True, 10.0)
-    assert list(state.name_) == list(ACTUATORS)
-    assert len(state.position_) == len(state.velocity_) == len(state.effort_) == 8
-    assert all(math.isfinite(v) for v in (*state.position_, *state.velocity_))
-    assert abs(state.header_.stamp_.sec_ + state.header_.stamp_.nanosec_ * 1e-9
+    assert list(state.name) == list(ACTUATORS)
+    assert len(state.position) == len(state.velocity) == len(state.effort) == 8
+    assert all(math.isfinite(v) for v in (*state.position, *state.velocity))
+    assert abs(state.header.stamp.sec + state.header.stamp.nanosec * 1e-9
                - time.time()) < 5.0
 
 
@@ -306,16 +306,16 @@ def test_fingertip_wrenches_in_their_pad_frames(client: Client, sim_bridge: Path
                                                 finger: str) -> None:
     wrench = client.wait_for(f"/rh8d/fingertips/{finger}/wrench", WrenchStamped_,
                              lambda s: True, 5.0, qos=SENSOR_DATA)
-    assert wrench.header_.frame_id_ == f"{finger}_pad"
-    force = wrench.wrench_.force_
-    assert all(math.isfinite(v) for v in (force.x_, force.y_, force.z_))
+    assert wrench.header.frame_id == f"{finger}_pad"
+    force = wrench.wrench.force
+    assert all(math.isfinite(v) for v in (force.x, force.y, force.z))
 
 
 def test_robot_description_is_latched(client: Client, sim_bridge: Path) -> None:
     urdf = client.wait_for("/rh8d/robot_description", String_, lambda s: True, 5.0,
                            qos=LATCHED)
-    assert "<robot" in urdf.data_
-    assert all(f'<link name="{f}_pad"' in urdf.data_ for f in FINGERS)
+    assert "<robot" in urdf.data
+    assert all(f'<link name="{f}_pad"' in urdf.data for f in FINGERS)
 
 
 def test_bad_commands_are_refused_and_counted(client: Client, sim_bridge: Path) -> None:
@@ -336,21 +336,21 @@ def test_bad_commands_are_refused_and_counted(client: Client, sim_bridge: Path) 
     values = _values(_status(array, "rh8d: commands"))
     assert values["sent"] == "0" and values["refused"] == "4"
     goals = client.wait_for("/rh8d/joint_goals", JointState_, lambda s: True, 2.0)
-    assert list(goals.position_) == pytest.approx(list(goals_before.position_), abs=1e-3)
+    assert list(goals.position) == pytest.approx(list(goals_before.position), abs=1e-3)
 
 
 def test_a_joint_command_moves_the_virtual_joint(client: Client, sim_bridge: Path) -> None:
     """ring and little are not in the tripod the hand is staged for: moving them is safe."""
     i = ACTUATORS.index("ring_little_flexion")
     start = client.wait_for("/rh8d/joint_states", JointState_, lambda s: True, 10.0)
-    target = start.position_[i] + 0.6
+    target = start.position[i] + 0.6
     commands = client.writer("/rh8d/joint_commands", JointState_)
     time.sleep(0.3)
     commands.write(JointState_(Header_(_now()), ["ring_little_flexion"], [target]))
     client.wait_for("/rh8d/joint_goals", JointState_,
-                    lambda s: abs(s.position_[i] - target) < 0.02, 2.0)
+                    lambda s: abs(s.position[i] - target) < 0.02, 2.0)
     client.wait_for("/rh8d/joint_states", JointState_,
-                    lambda s: s.position_[i] > start.position_[i] + 0.3, 3.0)
+                    lambda s: s.position[i] > start.position[i] + 0.3, 3.0)
 
 
 def test_a_grasp_command_closes_the_hand_on_the_object(client: Client,
@@ -361,7 +361,7 @@ def test_a_grasp_command_closes_the_hand_on_the_object(client: Client,
 
     def holding(status: DiagnosticStatus_) -> bool:
         values = _values(status)
-        return status.message_ == "GRASP" and float(values.get("normal_n", "0")) >= \
+        return status.message == "GRASP" and float(values.get("normal_n", "0")) >= \
             float(values.get("f_min_n", "inf"))
     state = client.wait_for("/rh8d/grasp/state", DiagnosticStatus_, holding, 8.0)
     assert _values(state)["grasp_type"] == "tripod"
@@ -399,18 +399,18 @@ def test_a_killed_virtual_hand_shows_in_diagnostics_within_a_second(client: Clie
                                ports["sensors"].strip(), "--namespace", "/killed")
 
         def ok(array: DiagnosticArray_) -> bool:
-            return _status(array, "rh8d: hand").level_ == 0
+            return _status(array, "rh8d: hand").level == 0
         client.wait_for("/killed/diagnostics", DiagnosticArray_, ok, 10.0)
         hand.kill()
         killed = time.monotonic()
 
         def lost(array: DiagnosticArray_) -> bool:
-            return _status(array, "rh8d: hand").level_ == msgs.ERROR
+            return _status(array, "rh8d: hand").level == msgs.ERROR
         array = client.wait_for("/killed/diagnostics", DiagnosticArray_, lost, 3.0)
         # within the issue's second with room to spare: a link change is published at
         # once, not with the next 1 Hz diagnostics
         assert time.monotonic() - killed < 0.5
-        assert "link lost" in _status(array, "rh8d: hand").message_
+        assert "link lost" in _status(array, "rh8d: hand").message
     finally:
         hand.kill()
         hand.wait(timeout=10)
