@@ -30,6 +30,7 @@ nav:
       - virtual hand (handsim): guide/virtual.md
       - hand models (URDF, MJCF): guide/models.md
       - live view and logs in Foxglove: guide/view.md
+      - ROS 2 bridge: guide/ros2.md
       - experiments: guide/experiments.md
       - sweeps: guide/sweep.md
   - Hardware and tuning:
@@ -46,6 +47,7 @@ nav:
       - controller: reference/controller.md
       - virtual hand (handsim): reference/virtual.md
       - viewer (live view): reference/viewer.md
+      - ros2bridge: reference/ros2bridge.md
       - experiments: reference/experiments.md
   - Contracts: CONTRACTS.md
 

@@ -14,7 +14,6 @@ support, from which newer ``rmw_cyclonedds_cpp`` sources build their dynamic typ
 with the trailing underscore of ``rosidl_generator_dds_idl``'s IDL.
 """
 
-
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
