@@ -434,6 +434,7 @@ class Bridge:
                 return  # the driver closed
             except StaleStreamError as err:
                 self._sensor_failed(f"stale: {err}")
+                self._stop.wait(0.05)
             except (SensorLinkLost, FTS3Error, LinkError, OSError) as err:
                 self._sensor_failed(f"{type(err).__name__}: {err}")
                 now = time.monotonic()

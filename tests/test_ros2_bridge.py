@@ -401,6 +401,11 @@ def test_a_killed_virtual_hand_shows_in_diagnostics_within_a_second(client: Clie
         def ok(array: DiagnosticArray_) -> bool:
             return _status(array, "rh8d: hand").level == 0
         client.wait_for("/killed/diagnostics", DiagnosticArray_, ok, 10.0)
+        grasp = client.writer("/killed/grasp/command", String_)
+        time.sleep(0.3)
+        grasp.write(String_("grasp pinch"))
+        client.wait_for("/killed/grasp/state", DiagnosticStatus_,
+                        lambda s: s.message == "GRASP", 5.0)
         hand.kill()
         killed = time.monotonic()
 
@@ -411,6 +416,10 @@ def test_a_killed_virtual_hand_shows_in_diagnostics_within_a_second(client: Clie
         # once, not with the next 1 Hz diagnostics
         assert time.monotonic() - killed < 0.5
         assert "link lost" in _status(array, "rh8d: hand").message
+        # the controller stopped in its safe state, and says why
+        stopped = client.wait_for("/killed/grasp/state", DiagnosticStatus_,
+                                  lambda s: s.message == "STOPPED", 1.0)
+        assert stopped.level == msgs.ERROR and _values(stopped)["error"]
     finally:
         hand.kill()
         hand.wait(timeout=10)
