@@ -425,3 +425,36 @@ def test_a_killed_virtual_hand_shows_in_diagnostics_within_a_second(client: Clie
         hand.wait(timeout=10)
         if bridge is not None:
             _stop(bridge)
+
+
+def test_stopping_the_bridge_leaves_the_hand_as_close_does(client: Client) -> None:
+    """SIGTERM: the bridge exits 0 having written nothing more; the goals it sent stay."""
+    from rh8d.control_table import ACTUATOR
+    from rh8d.hand import RH8D
+
+    hand = subprocess.Popen([sys.executable, "-m", "handsim"], stdout=subprocess.PIPE,
+                            text=True, cwd=ROOT, env=_env())
+    try:
+        assert hand.stdout is not None
+        ports = {k: v.strip() for k, v in (hand.stdout.readline().split(": ")
+                                           for _ in range(2))}
+        bridge = _start_bridge("--port", ports["control"], "--sensor-port", ports["sensors"],
+                               "--namespace", "/closing")
+        i = ACTUATORS.index("index_flexion")
+        commands = client.writer("/closing/joint_commands", JointState_)
+        client.wait_for("/closing/joint_goals", JointState_, lambda s: True, 10.0)
+        time.sleep(0.3)
+        commands.write(JointState_(Header_(_now()), ["index_flexion"], [0.8]))
+        client.wait_for("/closing/joint_goals", JointState_,
+                        lambda s: abs(s.position[i] - 0.8) < 0.01, 2.0)
+        bridge.send_signal(signal.SIGTERM)
+        assert bridge.wait(timeout=10) == 0
+        assert bridge.stderr is not None and "Traceback" not in bridge.stderr.read()
+        with RH8D.open(ports["control"]) as after:
+            state = after.read_state()
+            torque = after.bus.read(after.ids["index_flexion"], ACTUATOR["torque_enable"])
+        assert state.goals_rad["index_flexion"] == pytest.approx(0.8, abs=0.01)
+        assert torque == 1  # not relaxed
+    finally:
+        hand.kill()
+        hand.wait(timeout=10)
