@@ -1,11 +1,11 @@
 """The `rh8d` command: one dispatcher over the subcommands each package contributes.
 
 ``rh8d <command>``: sim (handsim); scan, state, calibrate (rh8d); forces (fts3); doctor, plot,
-sweep, report (experiments). The dispatcher sits in the top package so that each lower package
-only registers its own commands and never imports a higher layer. Exit status: 0 success,
-1 a failure the command reports as one line (every typed error of our packages, and OS
-errors such as a missing file), 2 a usage error (one line); anything else is a bug and
-shows its traceback.
+sweep, report (experiments); ros2 (ros2bridge). The dispatcher sits in the top package so that
+each lower package only registers its own commands and never imports a higher layer. Exit
+status: 0 success, 1 a failure the command reports as one line (every typed error of our
+packages, and OS errors such as a missing file), 2 a usage error (one line); anything else
+is a bug and shows its traceback.
 """
 
 from __future__ import annotations
