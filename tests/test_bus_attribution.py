@@ -75,6 +75,11 @@ def test_late_replies_never_answer_the_next_read(delay_s: float) -> None:
     assert stats.late_packets > 0 and stats.quarantines > 0 and stats.discarded_bytes > 0
 
 
+#: The bus's reply allowance where the scripted device must answer in time: a thread on a
+#: loaded two-core machine can take tens of milliseconds to be scheduled, and these tests
+#: are about the retry's wait (quiet of latency_s against quarantine_s), not the allowance.
+ALLOWANCE_S = 0.03
+
 def test_a_late_reply_is_discarded_before_the_next_request() -> None:
     """Replies come 30 ms late, after the bus gave up: each is thrown away, none returned."""
     device = ScriptedDevice(responder=lambda r: (answer(r), 0.03))
@@ -96,7 +101,7 @@ def test_the_quarantine_waits_only_as_long_as_it_must() -> None:
     reply = encode_status(31, 0, b"\x23\x01")
     device = ScriptedDevice(script=[b"", reply, b"", reply])  # b"": no answer
     try:
-        with Bus(device.path, retries=0, latency_s=0.005, quarantine_s=0.4) as bus:
+        with Bus(device.path, retries=0, latency_s=ALLOWANCE_S, quarantine_s=0.4) as bus:
             with pytest.raises(BusTimeoutError):
                 bus.read(31, A["goal_speed"])
             start = time.monotonic()
@@ -271,7 +276,7 @@ def test_a_corrupted_reply_waits_out_a_frame_and_a_missing_one_a_late_reply() ->
     for first, least, most in ((corrupted, 0.0, 0.2), (foreign, 0.5, 2.0)):
         device = ScriptedDevice(script=[first, good])
         try:
-            with Bus(device.path, latency_s=0.005, quarantine_s=0.5) as bus:
+            with Bus(device.path, latency_s=ALLOWANCE_S, quarantine_s=0.5) as bus:
                 start = time.monotonic()
                 assert bus.read(31, A["goal_speed"]) == 0x0123
                 assert least <= time.monotonic() - start < most
@@ -284,7 +289,7 @@ def test_a_truncated_reply_waits_out_a_frame_not_the_quarantine() -> None:
     good = encode_status(31, 0, b"\x23\x01")
     device = ScriptedDevice(script=[good[:9], good])
     try:
-        with Bus(device.path, latency_s=0.005, quarantine_s=0.5) as bus:
+        with Bus(device.path, latency_s=ALLOWANCE_S, quarantine_s=0.5) as bus:
             start = time.monotonic()
             assert bus.read(31, A["goal_speed"]) == 0x0123
             assert time.monotonic() - start < 0.2
@@ -425,7 +430,7 @@ def test_replies_that_came_short_wait_out_a_frame_not_the_quarantine(
     waits latency_s of quiet, not quarantine_s."""
     device = sync_device(lose)
     try:
-        with Bus(device.path, latency_s=0.005, quarantine_s=0.5) as bus:
+        with Bus(device.path, latency_s=ALLOWANCE_S, quarantine_s=0.5) as bus:
             start = time.monotonic()
             assert bus.sync_read([31, 32, 33], [A["goal_speed"]]) == EXPECTED
             assert time.monotonic() - start < 0.3
