@@ -48,7 +48,7 @@ QOS = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.Durabi
 
 def _summary(name: str, values: list[float]) -> str:
     ms = sorted(v * 1e3 for v in values)
-    q = statistics.quantiles(ms, n=100)
+    q = statistics.quantiles(ms, n=100, method="inclusive")
     return (f"{name:28s} n={len(ms):4d}  median {statistics.median(ms):6.2f}  p10 {q[9]:6.2f}"
             f"  p90 {q[89]:6.2f}  p99 {q[98]:6.2f}  max {ms[-1]:6.2f} ms")
 
