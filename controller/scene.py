@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from pydantic_core import to_json
 
 from controller.law import Command, Mode
-from rh8d.description import ACTUATORS, FINGERS, FLEXION_ACTUATOR, JointSpec, Side, joint_tree
+from rh8d.description import ACTUATORS, FINGERS, FLEXION_ACTUATOR, Side, joint_tree
 from synergy.kinematics import joint_angles
 
 FloatArray = NDArray[np.float64]
@@ -51,6 +51,9 @@ SCENE_RATE_HZ = 25.0
 KEYFRAME_S = 1.0
 #: An arrow's length per newton of fingertip force, m/N (1 N draws 1 cm).
 ARROW_M_PER_N = 0.01
+#: Forces below this draw no arrow, N (a fifth of a millimetre: sensor noise on a finger
+#: that touches nothing).
+ARROW_MIN_N = 0.02
 #: The modes in the order the grasp channel's ``mode_index`` numbers them (for plots).
 MODES: tuple[Mode, ...] = tuple(Mode)
 
@@ -193,23 +196,6 @@ def matrix_quat(m: FloatArray) -> tuple[float, float, float, float]:
     return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
 
 
-def _wxyz(q: Sequence[float]) -> dict[str, float]:
-    return {"x": float(q[1]), "y": float(q[2]), "z": float(q[3]), "w": float(q[0])}
-
-
-def _vec(v: Sequence[float]) -> dict[str, float]:
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
-
-
-def _xyzw(q: tuple[float, float, float, float]) -> dict[str, float]:
-    return {"x": q[0], "y": q[1], "z": q[2], "w": q[3]}
-
-
-def _stamp(time_s: float) -> dict[str, int]:
-    ns = max(0, round(time_s * 1e9))
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
 def urdf_joint_names(side: Side = "right") -> dict[str, str]:
     """Each moving joint of the tree and its URDF name: the first joint a flexion actuator
     drives (the proximal phalanx) is named after the actuator, as are the wrist and thumb
@@ -232,9 +218,39 @@ def urdf_joint_names(side: Side = "right") -> dict[str, str]:
 
 @dataclass(frozen=True)
 class _Joint:
-    spec: JointSpec
-    origin: dict[str, float]  # translation
-    fixed: tuple[float, float, float, float]  # rpy as a quaternion
+    """One joint as the transforms write it: the text up to its rotation, its fixed rotation
+    (the origin's rpy), and for a moving joint its axis, actuator (an index into the eight
+    positions) and coupling ratio, and its state's text up to the angle."""
+
+    head: str
+    fixed: tuple[float, float, float, float]
+    axis: tuple[float, float, float] | None
+    source: int
+    ratio: float
+    state_head: str
+
+
+_JOINT_HEAD = ('{"timestamp":"@stamp@","parent_frame_id":%s,"child_frame_id":%s,'
+               '"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":')
+_ROTATION = '%s%r,"y":%r,"z":%r,"w":%r}}'
+_STATE_HEAD = '{"name":%s,"position":'
+
+
+def _joints(side: Side) -> list[_Joint]:
+    names = urdf_joint_names(side)
+    sources: dict[str, tuple[int, float]] = {}
+    for k in range(len(ACTUATORS)):  # each actuator's joints and ratios, from the coupling
+        for joint, angle in joint_angles(np.eye(len(ACTUATORS))[k]).items():
+            if float(angle) != 0.0:
+                sources[joint] = (k, float(angle))
+    out = []
+    for spec in joint_tree(side):
+        x, y, z = (float(v) for v in spec.xyz)
+        head = _JOINT_HEAD % (json.dumps(spec.parent), json.dumps(spec.child), x, y, z)
+        source, ratio = sources.get(spec.name, (0, 0.0))
+        out.append(_Joint(head, _rpy_quat(spec.rpy), spec.axis, source, ratio,
+                          _STATE_HEAD % json.dumps(names.get(spec.name, ""))))
+    return out
 
 
 #: One pad's force entity; its arrow, when the finger reads a force, goes in the brackets.
@@ -247,10 +263,11 @@ _ARROW = ('{"pose":{"position":{"x":%.7g,"y":%.7g,"z":%.7g},"orientation":{"x":0
 
 def _arrow(finger: str, normal: float, ty: float, tz: float) -> str:
     """The force on a pad (the object pushing it: -normal along the pad's x, the tangential
-    part as measured) as an arrow ending at the pad, outside the finger ("" if not read)."""
+    part as measured) as an arrow ending at the pad, outside the finger ("" if not read or
+    below :data:`ARROW_MIN_N`)."""
     fx = -normal
     magnitude = math.sqrt(fx * fx + ty * ty + tz * tz)
-    if not magnitude >= 1e-6 or magnitude == math.inf:
+    if not magnitude >= ARROW_MIN_N or magnitude == math.inf:
         return ""
     dx, dy, dz = fx / magnitude, ty / magnitude, tz / magnitude
     w, vy, vz = 1.0 + dx, -dz, dy  # the rotation turning +x onto the force's direction
@@ -262,26 +279,43 @@ def _arrow(finger: str, normal: float, ty: float, tz: float) -> str:
                      head, _COLOUR_TEXT[finger])
 
 
-def _object_entity(shape: ObjectShape, stamp: dict[str, int], pos: Sequence[float],
-                   quat: Sequence[float]) -> dict[str, Any]:
-    pose = {"position": _vec(pos), "orientation": _wxyz(quat)}
-    colour = {"r": 0.6, "g": 0.6, "b": 0.65, "a": 0.6}
-    entity: dict[str, Any] = {"timestamp": stamp, "frame_id": "world", "id": shape.name,
-                              "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": False}
+def _object_template(shape: ObjectShape) -> str:
+    """The object's entity with ``%s`` for its timestamp and ``%r``s for its pose (position,
+    then the quaternion x, y, z, w)."""
+    colour = '"color":{"r":0.6,"g":0.6,"b":0.65,"a":0.6}'
+    pose = ('"pose":{"position":{"x":%r,"y":%r,"z":%r},'
+            '"orientation":{"x":%r,"y":%r,"z":%r,"w":%r}}')
     if shape.kind == "box":
-        entity["cubes"] = [{"pose": pose, "size": _vec([2 * s for s in shape.size]),
-                            "color": colour}]
+        x, y, z = (2 * v for v in shape.size)
+        primitive = f'"cubes":[{{{pose},"size":{{"x":{x!r},"y":{y!r},"z":{z!r}}},{colour}}}]'
     elif shape.kind == "cylinder":
-        radius, half = shape.size
-        entity["cylinders"] = [{"pose": pose, "size": _vec((2 * radius, 2 * radius, 2 * half)),
-                                "bottom_scale": 1.0, "top_scale": 1.0, "color": colour}]
+        d, h = 2 * shape.size[0], 2 * shape.size[1]
+        primitive = (f'"cylinders":[{{{pose},"size":{{"x":{d!r},"y":{d!r},"z":{h!r}}},'
+                     f'"bottom_scale":1.0,"top_scale":1.0,{colour}}}]')
     else:
         d = 2 * shape.size[0]
-        entity["spheres"] = [{"pose": pose, "size": _vec((d, d, d)), "color": colour}]
-    return entity
+        primitive = f'"spheres":[{{{pose},"size":{{"x":{d!r},"y":{d!r},"z":{d!r}}},{colour}}}]'
+    return ('{"entities":[{"timestamp":%s,"frame_id":"world","id":' + json.dumps(shape.name)
+            + ',"lifetime":{"sec":0,"nsec":0},"frame_locked":false,' + primitive + "}]}")
+
+
+def _finite(values: Sequence[float]) -> bool:
+    """No NaN or infinity among ``values`` (either makes the sum's difference with itself
+    NaN; so does a sum that overflows, which only sends the values the slow way)."""
+    total = sum(values)
+    return total - total == 0.0
+
+
+_GRASP = ('{"time_s":%r,"mode":"%s","mode_index":%d,"grasp_type":"%s","grasp_size_mm":%r,'
+          '"f_min_n":%r,"f_max_n":%r,"normal_hat_n":%r,"tangential_hat_n":%r,'
+          '"support_count":%d,"held":%s}')
+_FINGERTIPS = ('{"time_s":%r,"fingers":["thumb","index","middle","ring","little"],'
+               '"normal_n":[%r,%r,%r,%r,%r],"tangential_n":[%r,%r,%r,%r,%r],'
+               '"total_normal_n":%r}')
 
 
 _STAMP_MARK = b'"@stamp@"'
+_STAMP = '{"sec":%d,"nsec":%d}'
 _BASE = ('{"transforms":[{"timestamp":%s,"parent_frame_id":"world","child_frame_id":"base",'
          '"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}]}')
 
@@ -296,41 +330,50 @@ class SceneEncoder:
 
     def __init__(self, side: Side = "right", object_shape: ObjectShape | None = None) -> None:
         self.side: Side = side
-        self.object_shape = object_shape
-        self._joints = [_Joint(j, _vec(j.xyz), _rpy_quat(j.rpy)) for j in joint_tree(side)]
-        self._names = urdf_joint_names(side)
+        self._object_shape = object_shape
+        self._joints = _joints(side)
         self._q_key = b""
         self._joint_text = b""  # the joints' transforms, their timestamps marked
         self._joint_states = b""
         self._joints_sent_s = -math.inf
+        self._object_text = None if object_shape is None else _object_template(object_shape)
+
+    @property
+    def object_shape(self) -> ObjectShape | None:
+        """The object drawn on ``/world/object`` (None: none)."""
+        return self._object_shape
+
+    @object_shape.setter
+    def object_shape(self, shape: ObjectShape | None) -> None:
+        self._object_shape = shape
+        self._object_text = None if shape is None else _object_template(shape)
 
     def _joints_json(self, q: FloatArray) -> bool:
         """Render the joints anew if a position changed; whether one did."""
         key = q.tobytes()
         if key == self._q_key:
             return False
-        angles = joint_angles(q)
+        positions = q.tolist()
         transforms, states = [], []
         for joint in self._joints:
-            spec, rotation = joint.spec, joint.fixed
-            if spec.axis is not None:
-                theta = float(angles[spec.name])
-                half, (ax, ay, az) = theta / 2, spec.axis
+            rotation = joint.fixed
+            if joint.axis is not None:
+                theta = positions[joint.source] * joint.ratio
+                (ax, ay, az), half = joint.axis, theta / 2
                 s = math.sin(half)
                 rotation = _quat_mul(rotation, (ax * s, ay * s, az * s, math.cos(half)))
-                states.append({"name": self._names[spec.name], "position": theta})
-            transforms.append({"timestamp": "@stamp@", "parent_frame_id": spec.parent,
-                               "child_frame_id": spec.child, "translation": joint.origin,
-                               "rotation": _xyzw(rotation)})
+                states.append(f"{joint.state_head}{theta!r}}}")
+            transforms.append(_ROTATION % (joint.head, *rotation))
         self._q_key = key
-        self._joint_text = to_json({"transforms": transforms})
-        self._joint_states = to_json(states)
+        self._joint_text = ('{"transforms":[' + ",".join(transforms) + "]}").encode()
+        self._joint_states = ("[" + ",".join(states) + "]").encode()
         return True
 
     def messages(self, sample: SceneSample) -> list[tuple[str, bytes]]:
         """The standard channels' messages at this moment."""
-        stamp = _stamp(sample.time_s)
-        stamp_text = to_json(stamp)
+        ns = max(0, round(sample.time_s * 1e9))
+        stamp_str = _STAMP % divmod(ns, 1_000_000_000)
+        stamp_text = stamp_str.encode()
         out: list[tuple[str, bytes]] = []
         if self._joints_json(np.asarray(sample.q, dtype=np.float64)) or \
                 not sample.time_s - self._joints_sent_s < KEYFRAME_S:
@@ -344,7 +387,6 @@ class SceneEncoder:
         else:
             x = y = z = 0.0
             qx, qy, qz, qw = matrix_quat(sample.hand_orientation)
-        stamp_str = stamp_text.decode()
         out.append((TRANSFORMS, (_BASE % (stamp_str, float(x), float(y), float(z), float(qx),
                                           float(qy), float(qz), float(qw))).encode()))
         normal = np.asarray(sample.normal_n, dtype=np.float64)
@@ -354,25 +396,33 @@ class SceneEncoder:
             _FORCE_ENTITY % (stamp_str, finger, finger,
                              _arrow(finger, normals[i], shear[i][1], shear[i][2]))
             for i, finger in enumerate(FINGERS))
+        shears = [math.hypot(t[1], t[2]) for t in shear]
+        total = sum(f for f in normals if f == f)
+        tips = (sample.time_s, *normals, *shears, total)
         out += [(FORCES, b'{"entities":[' + entities.encode() + b"]}"),
-                (FINGERTIPS, to_json({
+                (FINGERTIPS, (_FINGERTIPS % tips).encode() if _finite(tips) else to_json({
                     "time_s": sample.time_s, "fingers": FINGERS, "normal_n": normals,
-                    "tangential_n": [math.hypot(t[1], t[2]) for t in shear],
-                    "total_normal_n": sum(f for f in normals if f == f)},
-                    inf_nan_mode="null"))]
+                    "tangential_n": shears, "total_normal_n": total}, inf_nan_mode="null"))]
         if (truth is not None and truth.object_pos is not None
-                and truth.object_quat is not None and self.object_shape is not None):
-            out.append((OBJECT, to_json({"entities": [_object_entity(
-                self.object_shape, stamp, truth.object_pos, truth.object_quat)]})))
+                and truth.object_quat is not None and self._object_text is not None):
+            (x, y, z), (qw, qx, qy, qz) = truth.object_pos, truth.object_quat
+            out.append((OBJECT, (self._object_text % (
+                stamp_str, float(x), float(y), float(z), float(qx), float(qy), float(qz),
+                float(qw))).encode()))
         cmd = sample.command
         if cmd is not None:
-            out.append((GRASP, to_json({
+            values = (sample.time_s, 1000 * cmd.grasp_size_m, cmd.f_min_n, cmd.f_max_n,
+                      cmd.normal_hat_n, cmd.tangential_hat_n)
+            out.append((GRASP, (_GRASP % (
+                values[0], cmd.mode.value, MODES.index(cmd.mode), cmd.grasp_type.value,
+                *values[1:], cmd.support_count, "true" if cmd.hold is not None else "false"
+            )).encode() if _finite(values) else to_json({
                 "time_s": sample.time_s, "mode": cmd.mode.value,
                 "mode_index": MODES.index(cmd.mode), "grasp_type": cmd.grasp_type.value,
-                "grasp_size_mm": 1000 * cmd.grasp_size_m, "f_min_n": cmd.f_min_n,
-                "f_max_n": cmd.f_max_n, "normal_hat_n": cmd.normal_hat_n,
-                "tangential_hat_n": cmd.tangential_hat_n, "support_count": cmd.support_count,
-                "held": cmd.hold is not None}, inf_nan_mode="null")))
+                "grasp_size_mm": values[1], "f_min_n": cmd.f_min_n, "f_max_n": cmd.f_max_n,
+                "normal_hat_n": cmd.normal_hat_n, "tangential_hat_n": cmd.tangential_hat_n,
+                "support_count": cmd.support_count, "held": cmd.hold is not None},
+                inf_nan_mode="null")))
         return out
 
 

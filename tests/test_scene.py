@@ -20,6 +20,7 @@ from controller import ControllerParams, ControllerState
 from controller.law import Command, GraspType, Mode
 from controller.runlog import RunLogWriter, read_run
 from controller.scene import (
+    ARROW_MIN_N,
     FINGERTIPS,
     FORCES,
     GRASP,
@@ -94,7 +95,7 @@ TRUTH = GroundTruth((0.0, -0.25, 0.35), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.1),
 
 
 def _sample(q: np.ndarray, time_s: float = 1.25) -> SceneSample:
-    normal = np.array([2.0, 1.0, 0.0, math.nan, 0.5])
+    normal = np.array([2.0, 1.0, 0.01, math.nan, 0.5])  # the middle finger: noise
     tangential = np.array([[0, 0.3, -0.1], [0, 0, 0], [0, 0, 0], [0, 1, 1], [0, -0.2, 0]],
                           dtype=float)
     return SceneSample(time_s, q, normal, tangential, np.eye(3), _command(), TRUTH)
@@ -106,10 +107,18 @@ def _q(fractions: list[float]) -> np.ndarray:
                      for a, f in zip(ACTUATORS, fractions, strict=True)])
 
 
-def test_every_channel_decodes_with_the_foxglove_schemas() -> None:
-    """Each standard channel's message builds the foxglove-sdk's message of its schema."""
-    encoder = SceneEncoder("right", SHAPE)
-    messages = dict(encoder.messages(_sample(_q([0.5] * 8))))
+@pytest.mark.parametrize("shape", [SHAPE, ObjectShape("box", (0.02, 0.03, 0.04)),
+                                   ObjectShape("sphere", (0.035,), "ball")])
+@pytest.mark.parametrize("missing", [False, True])
+def test_every_channel_decodes_with_the_foxglove_schemas(shape: ObjectShape,
+                                                         missing: bool) -> None:
+    """Each standard channel's message builds the foxglove-sdk's message of its schema, for
+    every object shape, with every finger read or one missing (NaN, written as null)."""
+    encoder = SceneEncoder("right", shape)
+    sample = _sample(_q([0.5] * 8))
+    if not missing:
+        sample.normal_n[3] = 0.25
+    messages = dict(encoder.messages(sample))
     assert set(messages) == {TRANSFORMS, JOINT_STATES, FORCES, FINGERTIPS, OBJECT, GRASP}
     for topic, data in messages.items():
         name = SCHEMAS[topic][0]
@@ -117,10 +126,27 @@ def test_every_channel_decodes_with_the_foxglove_schemas() -> None:
             decode_standard(name, data)
     grasp = json.loads(messages[GRASP])
     assert grasp["mode"] == "grasp" and grasp["grasp_size_mm"] == pytest.approx(50.0)
-    assert (grasp["f_min_n"], grasp["f_max_n"]) == (1.0, 2.0)
+    assert (grasp["f_min_n"], grasp["f_max_n"]) == (1.0, 2.0) and grasp["held"] is False
     tips = json.loads(messages[FINGERTIPS])
-    assert tips["fingers"] == list(FINGERS) and tips["normal_n"][3] is None
-    assert tips["total_normal_n"] == pytest.approx(3.5)
+    assert tips["fingers"] == list(FINGERS)
+    assert tips["normal_n"][3] == (None if missing else 0.25)
+    assert tips["total_normal_n"] == pytest.approx(3.51 if missing else 3.76)
+    assert tips["tangential_n"][3] == pytest.approx(math.sqrt(2))
+    (entity,) = json.loads(messages[OBJECT])["entities"]
+    assert entity["id"] == shape.name
+    (primitive,) = entity.get("cubes", []) + entity.get("cylinders", []) \
+        + entity.get("spheres", [])
+    assert primitive["pose"]["position"] == {"x": 0.0, "y": 0.0, "z": 0.1}
+    assert primitive["pose"]["orientation"]["y"] == pytest.approx(0.3826834)
+
+
+def test_a_non_finite_estimate_is_written_as_null() -> None:
+    sample = _sample(_q([0.5] * 8))
+    command = _command()._replace(normal_hat_n=math.nan)
+    messages = dict(SceneEncoder().messages(SceneSample(
+        sample.time_s, sample.q, sample.normal_n, sample.tangential_n, command=command)))
+    assert json.loads(messages[GRASP])["normal_hat_n"] is None
+    assert OBJECT not in messages  # no ground truth, no object
 
 
 def test_a_broken_message_does_not_decode() -> None:
@@ -193,7 +219,7 @@ def test_an_arrow_ends_at_its_pad_along_the_force() -> None:
     sample = _sample(_q([0.5] * 8))
     for i, entity in enumerate(entities):
         force = np.array([-sample.normal_n[i], *sample.tangential_n[i][1:]])
-        if not np.all(np.isfinite(force)) or np.linalg.norm(force) == 0:
+        if not np.all(np.isfinite(force)) or np.linalg.norm(force) < ARROW_MIN_N:
             assert entity["arrows"] == []
             continue
         (arrow,) = entity["arrows"]

@@ -47,7 +47,8 @@ def live() -> Iterator[LiveView]:
     """The virtual hand streamed to a server on a free loopback port."""
     with Simulation("bottle", speed=1.0, transport="memory") as sim:
         sim.start()
-        with RH8D.open(sim.control_port) as hand, FTS3(sim.sensor_port) as sensors, \
+        with RH8D.open(sim.control_port) as hand, \
+                FTS3(sim.sensor_port, stale_after_s=1.0) as sensors, \
                 LiveView(host="127.0.0.1", port=0, urdf=urdf_path("right").read_text(),
                          services=hand_services(hand, sensors)) as view:
             stop = threading.Event()

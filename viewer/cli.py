@@ -20,6 +20,10 @@ from rh8d.description import MAIN_BOARD_ID, Side
 from viewer.live import DEFAULT_HOST, DEFAULT_PORT, LiveView
 from viewer.stream import Tareable, ViewedHand, hand_services, stream_hand
 
+#: Seconds without a sensor frame before the view's FTS3 driver calls the stream stale (the
+#: view then waits for it to come back).
+STALE_AFTER_S = 1.0
+
 
 def add_server_arguments(parser: argparse.ArgumentParser, *, switch: bool) -> None:
     """``--foxglove-port`` and ``--host`` (and, with ``switch``, ``--foxglove`` to turn the
@@ -79,7 +83,8 @@ def run_view(args: argparse.Namespace) -> int:
     from rh8d.hand import RH8D
 
     side: Side = args.side
-    with RH8D.open(args.port) as hand, FTS3(args.sensor_port) as sensors, \
+    with RH8D.open(args.port) as hand, \
+            FTS3(args.sensor_port, stale_after_s=STALE_AFTER_S) as sensors, \
             start_live_view(args, side, hand, sensors) as view:
         stop = threading.Event()
         timer = None if args.duration is None else threading.Timer(args.duration, stop.set)
@@ -150,7 +155,8 @@ def _view_ports(args: argparse.Namespace, served: Any) -> None:
 
     side: Side = args.side
     try:
-        with RH8D.open(served.control_port) as hand, FTS3(served.sensor_port) as sensors, \
+        with RH8D.open(served.control_port) as hand, \
+                FTS3(served.sensor_port, stale_after_s=STALE_AFTER_S) as sensors, \
                 start_live_view(args, side, hand, sensors) as view:
             stream_hand(hand, sensors, view.publish, side=side)
     except Exception as err:  # the server could not start, or the hand's ports went away

@@ -15,6 +15,7 @@ import numpy as np
 
 from controller.scene import SCENE_RATE_HZ, Decimator, SceneEncoder, SceneListener, SceneSample
 from controller.sensing import Sensors, fingertip_sensors
+from fts3.errors import StaleStreamError
 from rh8d.description import ACTUATORS, Side
 
 
@@ -40,13 +41,18 @@ def stream_hand(hand: ViewedHand, sensors: Sensors, publish: SceneListener, *,
                 max_frames: int | None = None) -> int:
     """Publish the hand's standard channels until ``stop`` is set (or ``max_frames`` are
     published); the number published. Each one: the latest sensor reading, and the joint
-    positions read then. A sensor or bus error is raised to the caller."""
+    positions read then. A pause in the sensor stream is waited out (a view is no
+    controller: nothing depends on the next reading); a lost link or a bus error is raised
+    to the caller."""
     tips = fingertip_sensors(sensors)
     encoder = SceneEncoder(side)
     due = Decimator(rate_hz)
     published = 0
     while (stop is None or not stop.is_set()) and (max_frames is None or published < max_frames):
-        reading = tips.wait_reading(frame_timeout_s)
+        try:
+            reading = tips.wait_reading(frame_timeout_s)
+        except (StaleStreamError, TimeoutError):
+            continue
         time_s = reading.host_time_s if reading.sensor_time_s is None else reading.sensor_time_s
         if not due(time_s):
             continue
