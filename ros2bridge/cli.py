@@ -54,8 +54,9 @@ def register(commands: argparse._SubParsersAction[Any], place: PlaceFn | None = 
     ros2 = commands.add_parser(
         "ros2", help="the hand, its fingertips and the grasp controller on ROS 2 topics",
         description="Publish the hand on ROS 2 topics over Eclipse Cyclone DDS (no ROS "
-        "install needed): /rh8d/joint_states, /rh8d/fingertips/<finger>/wrench, "
-        "/rh8d/diagnostics, /rh8d/grasp/state, /rh8d/robot_description; subscribe "
+        "install needed): /rh8d/joint_states, /rh8d/joint_goals, "
+        "/rh8d/fingertips/<finger>/wrench, /rh8d/diagnostics, /rh8d/grasp/state, "
+        "/rh8d/robot_description; subscribe "
         "/rh8d/joint_commands and /rh8d/grasp/command. The domain is ROS_DOMAIN_ID, the "
         "middleware configuration CYCLONEDDS_URI. Runs until Ctrl-C or SIGTERM; needs "
         "rh8d-sdk[ros2].")
@@ -65,7 +66,8 @@ def register(commands: argparse._SubParsersAction[Any], place: PlaceFn | None = 
                        help="run the physics-backed virtual hand in this process")
     ros2.add_argument("--sensor-port", metavar="PORT",
                       help="the FTS3 board's serial port (required with --port)")
-    ros2.add_argument("--side", choices=("right", "left"), default="right")
+    ros2.add_argument("--side", choices=("right", "left"), default="right",
+                      help="which hand: ids 30-38 (right) or 40-48 (left), and its URDF")
     ros2.add_argument("--rate", type=real(high=1000.0, above=0.0), default=50.0,
                       metavar="HZ", help="joint state rate (default 50)")
     ros2.add_argument("--max-age", type=positive_seconds, default=0.5, metavar="S",
@@ -73,8 +75,9 @@ def register(commands: argparse._SubParsersAction[Any], place: PlaceFn | None = 
                       "(default 0.5)")
     ros2.add_argument("--namespace", default="/rh8d", metavar="NS",
                       help="the topics' prefix (default /rh8d)")
-    ros2.add_argument("--object", choices=sorted(CATALOG), default="bottle",
-                      help="with --sim: the object on the table (default bottle)")
+    ros2.add_argument("--object", choices=sorted(CATALOG), default="bottle", metavar="NAME",
+                      help="with --sim: the object on the table, one of "
+                      f"{', '.join(sorted(CATALOG))} (default bottle)")
     ros2.set_defaults(handler=lambda args: run(args, _Options(place)))
 
 
