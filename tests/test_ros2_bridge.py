@@ -112,13 +112,14 @@ class DiagnosticArray_(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnost
     status: sequence[DiagnosticStatus_] = field(default_factory=list)
 
 
-# rclpy's profiles, spelled out here
+# rclpy's profiles, spelled out here, with XCDR1 alone as rmw_cyclonedds_cpp's types allow
+XCDR1 = Policy.DataRepresentation(use_cdrv0_representation=True)
 RELIABLE = Qos(Policy.Reliability.Reliable(100_000_000), Policy.Durability.Volatile,
-               Policy.History.KeepLast(10))
+               Policy.History.KeepLast(10), XCDR1)
 SENSOR_DATA = Qos(Policy.Reliability.BestEffort, Policy.Durability.Volatile,
-                  Policy.History.KeepLast(5))
+                  Policy.History.KeepLast(5), XCDR1)
 LATCHED = Qos(Policy.Reliability.Reliable(100_000_000), Policy.Durability.TransientLocal,
-              Policy.History.KeepLast(1))
+              Policy.History.KeepLast(1), XCDR1)
 
 T = TypeVar("T")
 
