@@ -136,6 +136,7 @@ class Bridge:
         self.counts: Counter[str] = Counter()
         self.loop: GraspLoop | None = None
         self._controller_error = ""
+        self._controller_ran = False
         self._hand_error = ""
         self._sensor_error = ""
         self._last_state: HandState | None = None
@@ -368,7 +369,7 @@ class Bridge:
                 self.counts["grasp_refused"] += 1
                 return
             loop.start()
-            self.loop, self._controller_error = loop, ""
+            self.loop, self._controller_error, self._controller_ran = loop, "", True
         if request.verb is GraspVerb.GRASP:
             loop.grasp(request.grasp_type)
         elif request.verb is GraspVerb.RELEASE:
@@ -399,11 +400,13 @@ class Bridge:
 
     def _grasp_status(self, loop: GraspLoop | None) -> msgs.DiagnosticStatus:
         """The grasp state: message the mode's name (OPEN, GRASP, RELEASE; STOPPED when the
-        controller has stopped), values the band, the size and the force estimate."""
+        controller has stopped, IDLE before it first ran), values the band, the size and the
+        force estimate."""
         kv = msgs.KeyValue
         if loop is None:
             return msgs.DiagnosticStatus(msgs.ERROR if self._controller_error else msgs.OK,
-                                         "rh8d: grasp controller", "STOPPED", "",
+                                         "rh8d: grasp controller",
+                                         "STOPPED" if self._controller_ran else "IDLE", "",
                                          [kv("error", self._controller_error)])
         cmd = loop.last_command
         mode = loop.mode
@@ -491,10 +494,16 @@ class Bridge:
         else:
             hand = msgs.DiagnosticStatus(msgs.OK, "rh8d: hand", "ok", hand_port, values)
         bus = self.hand.bus.stats
+        joint_of = {i: n for n, i in self.hand.ids.items()}
+        bus_values = [kv(f.name, str(getattr(bus, f.name))) for f in dataclasses.fields(bus)
+                      if f.name != "per_id"]
+        for i, per in sorted(bus.per_id.items()):
+            who = joint_of.get(i, f"id{i}")
+            bus_values += [kv(f"{who}.{f.name}", str(getattr(per, f.name)))
+                           for f in dataclasses.fields(per)]
         bus_status = msgs.DiagnosticStatus(
             msgs.WARN if bus.failed else msgs.OK, "rh8d: bus",
-            f"{bus.sent} sent, {bus.failed} failed", hand_port,
-            [kv(f.name, str(getattr(bus, f.name))) for f in dataclasses.fields(bus)])
+            f"{bus.sent} sent, {bus.failed} failed", hand_port, bus_values)
         stats = self.sensors.stats
         frame_age = stats.last_frame_age_s
         sensor_values = [kv("frames", str(stats.frames)), kv("rate_hz", f"{stats.rate_hz:.1f}"),
