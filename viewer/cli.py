@@ -104,12 +104,13 @@ def live_factory(factory: Callable[..., Any], args: argparse.Namespace,
                  views: list[LiveView]) -> Callable[..., Any]:
     """``factory`` (an experiment's controller factory) whose grasp loop also streams to a
     live view started for it with the options in ``args``; each view started is appended
-    to ``views`` for the caller to close."""
+    to ``views`` for the caller to close. It offers no services: a tare in the middle of a
+    grasp would change the run."""
     def make(hand: Any, sensors: Any, *rest: Any, **kwargs: Any) -> Any:
         controller = factory(hand, sensors, *rest, **kwargs)
         loop = getattr(controller, "loop", None)
         if loop is not None:
-            view = start_live_view(args, "right", hand, sensors)
+            view = start_live_view(args, "right", None, None)
             views.append(view)
             loop.add_scene_listener(view.publish)
         return controller

@@ -93,7 +93,8 @@ class LiveView:
                 asset_handler=self._asset)
         except Exception as err:  # the SDK raises its own RuntimeError for a taken port
             raise ViewerError(f"cannot start the Foxglove server on {host}:{port}: {err}; "
-                              "choose another --foxglove-port (0: any free one)") from None
+                              "choose another --foxglove-port (0: any free one) or check "
+                              "--host") from None
         self.host = host
 
     @property
