@@ -14,9 +14,9 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import experiments.doctor
-import experiments.placement
 import experiments.report
 import fts3.cli
 import handsim.cli
@@ -44,6 +44,14 @@ EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
     RH8DError, FTS3Error, LinkError, RunLogError, ParamsError, OSError, ViewerError)
 
 
+def _place(*args: Any, **kwargs: Any) -> Any:
+    """:func:`experiments.placement.place`, imported when `rh8d ros2 --sim` stages a grasp, so
+    that the driver subcommands start without MuJoCo (the ``sim`` extra)."""
+    from experiments.placement import place
+
+    return place(*args, **kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The `rh8d` parser with every package's subcommands."""
     parser = CommandParser(
@@ -59,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiments.doctor.register(commands)
     experiments.report.register(commands)
     viewer.cli.register(commands)
-    ros2bridge.cli.register(commands, place=experiments.placement.place)
+    ros2bridge.cli.register(commands, place=_place)
     plot = commands.add_parser("plot", help="draw a run log's signal figure as PNG")
     plot.add_argument("log", metavar="RUN.mcap", help="a run log written by GraspLoop")
     plot.add_argument("-o", "--output", metavar="OUT.png", help="default: RUN.png beside it")

@@ -20,9 +20,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from experiments import EXPERIMENTS, RunConfig, run_experiment
 from experiments.outcome import Outcome
-from experiments.pick_and_place import DIRECTION as CARRY_M
 from handsim import objects
 
 #: The markers around the status table in the README (HTML comments: markdown hides them).
@@ -47,7 +45,9 @@ def _motion(outcome: Outcome) -> str:
 
 
 def _pick_and_place(o: Outcome) -> str:
-    carried_cm = 100 * math.hypot(*CARRY_M)
+    from experiments.pick_and_place import DIRECTION  # loads the simulation (MuJoCo)
+
+    carried_cm = 100 * math.hypot(*DIRECTION)
     return (f"{_name(o)}, tripod from above: lifted {o.lift_mm:.0f} mm, carried "
             f"{carried_cm:.0f} cm, {_motion(o)}, let go {o.release_delay_s:.2f} s after the "
             f"fingertips felt the table")
@@ -171,6 +171,8 @@ def read_outcomes(directory: Path) -> dict[str, Outcome]:
 def run_outcomes() -> dict[str, Outcome]:
     """Run the five experiments on the virtual hand, one at a time, with their defaults
     (logs in a temporary directory, no plots); each summary line goes to stderr."""
+    from experiments import EXPERIMENTS, RunConfig, run_experiment  # the simulation (MuJoCo)
+
     outcomes = {}
     with tempfile.TemporaryDirectory(prefix="rh8d-report-") as tmp:
         for name in ROWS:
