@@ -280,12 +280,20 @@ class VirtualRig:
             except BaseException as err:  # re-raised below, in the caller's thread
                 error.append(err)
         closer = threading.Thread(target=close, name="controller-close")
-        closer.start()
-        self.sim.step_frame()
-        closer.join(CLOSE_WAIT_S)
-        while closer.is_alive():
+        # A controller told to stop answers this frame if its thread is waiting for one, and
+        # ends without answering if it was still finishing the last: a race that a busy
+        # machine decides, so the frames of the stop do not wait for an answer (nor count
+        # one missing). No frame follows them in which an answer could act.
+        lockstep, self.sim.lockstep = self.sim.lockstep, False
+        try:
+            closer.start()
             self.sim.step_frame()
-            closer.join(LOCKSTEP_TIMEOUT_S)
+            closer.join(CLOSE_WAIT_S)
+            while closer.is_alive():
+                self.sim.step_frame()
+                closer.join(LOCKSTEP_TIMEOUT_S)
+        finally:
+            self.sim.lockstep = lockstep
         if error:
             raise error[0]
 
