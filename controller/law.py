@@ -391,8 +391,15 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
     f_max = f_min + params.band_n + params.band_ratio * f_min
     cap = params.max_normal_n
     if cap is not None:
-        f_max = min(f_max, cap)
-        f_min = min(f_min, f_max)
+        # The band is on the mean, the cap on the hardest-pressing finger: on the mean, the
+        # cap is where that finger reaches it at the fingers' present shares of the squeeze.
+        fn = sum(normals) / len(normals)
+        mean_cap = cap * fn / highest if 0.0 < fn < highest else cap
+        if f_max > mean_cap:
+            # Capped: hold just under it (the band's usual width would let the squeeze
+            # settle far below what the load asks for).
+            f_max = mean_cap
+            f_min = min(f_min, f_max - params.band_n)
 
     change = 0.0
     closing_limit = params.max_step_m
@@ -414,6 +421,11 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
             step_limit = params.approach_step_m if highest < params.contact_n \
                 else params.contact_step_m
             closing_limit = params.max_step_m if step_limit is None else step_limit
+            if cap is not None and highest >= params.contact_n:
+                # In proportion to the hardest-pressing finger's headroom under the cap: the
+                # squeeze keeps rising for a few frames after the fingers stop, and a stiff
+                # object otherwise limit-cycles between the cap and the band.
+                closing_limit *= min((cap - highest) / cap, 1.0)
         change = -params.k_grasp_m_per_n * error
         if change > 0.0:
             ref = fn_hat  # the grasp opens: a fall of the squeeze is no slip

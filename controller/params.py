@@ -129,7 +129,9 @@ class ControllerParams(BaseModel):
     max_normal_n: float | None = Field(
         default=None, gt=0.0,
         description="the normal force no active finger may exceed, N (None: no limit): "
-        "above it the grasp opens, and the band is capped below it (fragile objects)")
+        "above it the grasp opens, the band is capped below the mean at which the "
+        "hardest-pressing finger would reach it, and closing slows as that finger nears it "
+        "(fragile objects)")
     slip_gain_max: float | None = Field(
         default=4.0, gt=0.0,
         description="the margin G may rise on incipient slip up to this (or gain, if that is "

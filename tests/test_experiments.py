@@ -13,6 +13,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from controller.params import ControllerParams
 from controller.runlog import read_run
 from experiments import EXPERIMENTS, Outcome, RunConfig, run_experiment
 from experiments.arm import Arm, ArmError, min_jerk
@@ -115,19 +116,31 @@ def test_add_weight_tightens_after_each_step_of_coins_without_crushing_the_cup(
     assert outcome.mass_kg == pytest.approx(0.010)
 
 
+#: A grip ready for a sudden load (``force_offset_n``, N per finger): the law's answer to a
+#: lot landing at once comes too late for a grip that cannot carry it (docs/CONTROL_LAW.md).
+READY_GRIP = ControllerParams(force_offset_n=0.3)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("lot_g", [
-    10, 30,
-    # Measured limit: a lot of 40 g or more, landing at once, pulls the lightly held cup out
-    # of the grip within two frames, before the grasp can close. Strict: reports a fix.
-    pytest.param(60, marks=pytest.mark.xfail(strict=True, reason="60 g at once drops the cup")),
+@pytest.mark.parametrize(("lot_g", "params"), [
+    (10, ControllerParams()), (40, ControllerParams()),  # 20 g: the default run above
+    # The empty cup's grip (0.62 N over three pads) carries 0.25 N at friction 0.4: a 60 g
+    # lot (0.69 N with the cup) landing at once pulls it out in three frames, before the
+    # fingers can close the 2 mm they would need. Strict: reports a fix.
+    pytest.param(60, ControllerParams(),
+                 marks=pytest.mark.xfail(strict=True, reason="60 g at once drops the cup")),
+    (60, READY_GRIP),
 ])
 def test_the_cup_is_held_and_answered_for_lighter_and_heavier_lots(
-        tmp_path: Path, lot_g: int) -> None:
+        tmp_path: Path, lot_g: int, params: ControllerParams) -> None:
+    """Three lots: each answered by a tightening while the cup is held, never dropped, the
+    fingertips under the cup's crush limit; 60 g needs a grip that is ready for it."""
     outcome = run_experiment(EXPERIMENTS["add_weight"],
-                             RunConfig(out_dir=tmp_path, lot_kg=lot_g / 1000))
+                             RunConfig(out_dir=tmp_path, lot_kg=lot_g / 1000, lots=3,
+                                       params=params, plot=False, log=False))
     _held_and_let_go_at_the_support(outcome, lift_mm=50.0)
-    assert outcome.details["tightened_steps"] == 3
+    assert outcome.details["mass_steps"] == 3 and outcome.details["tightened_steps"] == 3
+    assert outcome.peak_normal_n < objects.get("plastic_cup").crush_limit_n
 
 
 def _shaken(run: Run) -> None:

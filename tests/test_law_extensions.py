@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -148,6 +149,64 @@ def test_no_closing_step_past_max_normal_and_the_band_stays_under_it(
         assert cmd.f_max_n <= cap and cmd.f_min_n <= cmd.f_max_n
         if after.mode is Mode.GRASP and max(o.normal_n[active]) >= cap:
             assert after.grasp_size_m >= before.grasp_size_m  # never closes; opens above
+
+
+@settings(deadline=None, max_examples=150)
+@given(grasp_types, sequences, st.floats(0.2, 8.0))
+def test_the_band_never_asks_for_a_mean_that_would_press_the_hardest_finger_past_the_cap(
+    grasp_type: GraspType, obs: list[Observation], cap: float
+) -> None:
+    """The band is on the mean, the cap on one finger: at the fingers' present shares of the
+    squeeze, the band's top is where the hardest-pressing finger reaches the cap."""
+    params = PARAMS.model_copy(update={"max_normal_n": cap})
+    active = list(ACTIVE_FINGERS[grasp_type])
+    for (_, _, cmd), o in zip(_run(params, _grasping(grasp_type), obs), obs, strict=True):
+        if cmd.hold is not None:
+            continue
+        mean, highest = float(np.mean(o.normal_n[active])), float(max(o.normal_n[active]))
+        if 0.0 < mean < highest:
+            assert cmd.f_max_n <= cap * mean / highest * (1 + 1e-12)
+        assert cmd.f_min_n <= cmd.f_max_n
+
+
+@settings(deadline=None, max_examples=150)
+@given(grasp_types, sequences, st.floats(0.2, 8.0), st.floats(0.0001, 0.002))
+def test_a_closing_step_shrinks_with_the_hardest_fingers_headroom_under_the_cap(
+    grasp_type: GraspType, obs: list[Observation], cap: float, contact_step: float
+) -> None:
+    """Once a finger touches, a closing step is at most the contact step times the share of
+    the cap the hardest-pressing finger has left: none at the cap."""
+    params = PARAMS.model_copy(update={"max_normal_n": cap, "contact_step_m": contact_step,
+                                       "close_until_all_touch": True})
+    active = list(ACTIVE_FINGERS[grasp_type])
+    for (before, after, cmd), o in zip(_run(params, _grasping(grasp_type), obs), obs,
+                                       strict=True):
+        highest = float(max(o.normal_n[active]))
+        if cmd.hold is None and after.mode is Mode.GRASP and highest >= params.contact_n:
+            closed = before.grasp_size_m - after.grasp_size_m
+            assert closed <= contact_step * max(cap - highest, 0.0) / cap + 1e-12
+
+
+def test_held_near_the_cap_the_grasp_stays_put_instead_of_hunting() -> None:
+    """The cup's third 40 g lot in numbers: the margin raised to 4 asks for a mean of 1.77 N,
+    but the thumb, pressing 1.31 times the mean, would pass the 1.75 N cap above a mean of
+    1.34 N; the band sits just under that, and a squeeze inside it moves nothing."""
+    params = PARAMS.model_copy(update={"max_normal_n": 1.75, "slip_gain_max": 4.0})
+    normal = np.array([1.68, 1.37, 0.80, 0.0, 0.0])
+    tangential = np.zeros((5, 3))
+    tangential[:3, 2] = -0.43  # each active pad carries 0.43 N downwards (hand's -z)
+    obs = Observation(normal, tangential, np.stack([np.eye(3)] * 5), UP, 0.02)
+    mean = float(np.mean(normal[:3]))
+    state = ControllerState(Mode.GRASP, GraspType.TRIPOD, 0.078, mean + 0.02, 0.43,
+                            carried_count=params.carry_frames, gain_boost=2.0,
+                            slip_ref_n=mean + 0.02)
+    new, cmd = step(state, obs, params)
+    assert cmd.f_max_n == pytest.approx(1.75 * mean / 1.68)
+    assert cmd.f_min_n == pytest.approx(cmd.f_max_n - params.band_n)
+    assert cmd.f_min_n <= cmd.normal_hat_n <= cmd.f_max_n
+    assert new.grasp_size_m == state.grasp_size_m
+    uncapped, _ = step(state, obs, params.model_copy(update={"max_normal_n": None}))
+    assert uncapped.grasp_size_m < state.grasp_size_m  # without the cap it would squeeze on
 
 
 @settings(deadline=None, max_examples=150)
