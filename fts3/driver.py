@@ -113,7 +113,10 @@ class FTS3:
         self._serial: Any = _open(port, baudrate) if isinstance(port, str) else port
         self._link = Link(self._serial, LINK_ERRORS)
         self._io = threading.Lock()  # a write, or the reader closing a lost port
-        self._cond = threading.Condition()
+        # Calls that do not wait take the lock itself (the condition's enter and exit are
+        # Python code, run several times a frame).
+        self._lock = threading.RLock()
+        self._cond = threading.Condition(self._lock)
         self._command_lock = threading.Lock()
         self._latest: ForceFrame | None = None
         self._count = 0
@@ -146,7 +149,7 @@ class FTS3:
 
         Raises LinkLostError (or FTS3Error) once the link is lost or the reader failed.
         """
-        with self._cond:
+        with self._lock:
             self._catch_up()
             self._check_reader()
             return self._latest
@@ -154,7 +157,7 @@ class FTS3:
     @property
     def lost(self) -> bool:
         """Whether the link is lost (every call but ``stats``, ``close``, ``reopen`` raises)."""
-        with self._cond:
+        with self._lock:
             return isinstance(self._error, LinkLostError)
 
     def wait_frame(self, timeout: float) -> ForceFrame:
@@ -168,7 +171,7 @@ class FTS3:
         if not timeout >= 0:
             raise ValueError(f"timeout must be >= 0 seconds, got {timeout}")
         deadline = time.monotonic() + timeout
-        with self._cond:
+        with self._lock:
             self._catch_up()
             while True:
                 stale_at = self._check_stream()
@@ -189,7 +192,7 @@ class FTS3:
         a time: a second call restarts the queue and ends the first iterator. Raises
         StaleStreamError like ``wait_frame``.
         """
-        with self._cond:
+        with self._lock:
             self._consumer += 1
             self._queue.clear()
             self._queue_on = True
@@ -198,7 +201,7 @@ class FTS3:
     def _drain_queue(self, consumer: int) -> Iterator[ForceFrame]:
         try:
             while True:
-                with self._cond:
+                with self._lock:
                     self._catch_up()
                     while self._consumer == consumer and not self._queue:
                         if self._closed:
@@ -210,7 +213,7 @@ class FTS3:
                     frame = self._queue.popleft()
                 yield frame
         finally:
-            with self._cond:
+            with self._lock:
                 if self._consumer == consumer:  # a newer iterator keeps its queue
                     self._queue_on = False
                     self._queue.clear()
@@ -254,7 +257,7 @@ class FTS3:
         """
         if n_frames < 1:
             raise ValueError(f"n_frames must be >= 1, got {n_frames}")
-        with self._cond:
+        with self._lock:
             if self._tare_frames is not None:
                 raise FTS3Error("a software tare is already running")
             self._catch_up()  # what arrived before the call does not count
@@ -272,7 +275,7 @@ class FTS3:
 
     def clear_tare(self) -> None:
         """Stop subtracting the software tare (frames are then as the board sends them)."""
-        with self._cond:
+        with self._lock:
             self._tare = None
 
     # -- commands -------------------------------------------------------------------------
@@ -317,14 +320,14 @@ class FTS3:
         """Send one command line and wait for the next '#' reply; CommandError unless #OK."""
         what = line.strip().decode("ascii")
         with self._command_lock:
-            with self._cond:
+            with self._lock:
                 self._catch_up()
                 self._check_reader()
                 self._replies.clear()
             with self._io:
                 self._link.write(line)  # LinkLostError if the port failed
             deadline = time.monotonic() + self.command_timeout_s
-            with self._cond:
+            with self._lock:
                 while not self._replies:
                     self._check_reader()
                     if self._closed:
@@ -345,7 +348,7 @@ class FTS3:
     @property
     def stats(self) -> FTS3Stats:
         """A consistent snapshot of the counters, the measured rate and the staleness."""
-        with self._cond:
+        with self._lock:
             if self._error is None and not self._closed:
                 self._catch_up()
             now = time.monotonic()
@@ -418,16 +421,16 @@ class FTS3:
         except LinkLostError as error:
             if not stop.is_set():
                 _log.error("FTS3 reader stopped: %s", error)
-            with self._cond:
+            with self._lock:
                 if self._error is None:
                     self._error = error
             self._release_port()
         except Exception as error:  # a defect below us: report it to every waiter
             _log.exception("FTS3 reader failed")
-            with self._cond:
+            with self._lock:
                 self._error = error
         finally:
-            with self._cond:
+            with self._lock:
                 self._cond.notify_all()
 
     def _release_port(self) -> None:
@@ -437,7 +440,7 @@ class FTS3:
                 self._serial.close()
 
     def _handle(self, events: list[Event]) -> None:
-        with self._cond:
+        with self._lock:
             for event in events:
                 if isinstance(event, ForceFrame):
                     self._accept(event)
@@ -490,7 +493,7 @@ class FTS3:
         if self._port_name is None:
             raise FTS3Error("reopen() needs a driver that opened its port by name")
         with self._command_lock:
-            with self._cond:
+            with self._lock:
                 if self._closed:
                     raise FTS3Error("the FTS3 driver is closed")
                 if self._error is None:
@@ -501,7 +504,7 @@ class FTS3:
                 self._reader.stop()
             self._release_port()
             handle = _open(self._port_name, self._baudrate)
-            with self._cond:
+            with self._lock:
                 self._serial, self._link = handle, Link(handle, LINK_ERRORS)
                 self._replies.clear()
                 self._waited = self._count
@@ -513,7 +516,7 @@ class FTS3:
 
     def close(self) -> None:
         """Stop the reader and, if this driver opened the port, close it. Idempotent."""
-        with self._cond:
+        with self._lock:
             if self._closed:
                 return
             self._closed = True

@@ -27,6 +27,7 @@ from typing import Any, NoReturn
 import serial
 
 from seriallink.errors import DEFAULT_ERRORS, ErrorFamily
+from seriallink.memory import MemoryPort
 
 _CHUNK = 4096
 
@@ -39,6 +40,8 @@ class Link:
         self.errors = errors
         self.name = str(getattr(port, "port", None) or getattr(port, "name", None) or port)
         self._posix = os.name == "posix" and isinstance(port, serial.Serial)
+        # A port that reads what is waiting in one call (an in-process line's) is asked so.
+        self._read_waiting = port.read_waiting if isinstance(port, MemoryPort) else None
         self._lost: BaseException | None = None  # what ended the link
 
     @property
@@ -95,6 +98,8 @@ class Link:
         self._check()
         try:
             if not self._posix:
+                if self._read_waiting is not None:
+                    return bytes(self._read_waiting())
                 port = self.port
                 return bytes(port.read(port.in_waiting)) if port.in_waiting else b""
             return self._read_fd(eof_is_loss=False)

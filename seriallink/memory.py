@@ -57,8 +57,12 @@ class MemoryEndpoint:
         if link is not None and not link.startswith(SCHEME):
             raise ValueError(f"an in-process port name starts with {SCHEME!r}, got {link!r}")
         self.path: str = link if link is not None else f"{SCHEME}serial-{next(_names)}"
-        self._cond = threading.Condition()
+        # The lock guards everything below; calls that do not wait take it directly (the
+        # condition's own enter and exit are Python code, run several times a frame).
+        self._lock = threading.RLock()
+        self._cond = threading.Condition(self._lock)
         self._to_host: deque[tuple[float, bytes]] = deque()  # (readable at, bytes)
+        self._unread = 0  # the bytes in _to_host
         self._to_device = bytearray()
         self._receiver: Receiver | None = None
         self._closed = False
@@ -72,7 +76,7 @@ class MemoryEndpoint:
 
     def set_receiver(self, receiver: Receiver | None) -> None:
         """Hand every host write to ``receiver`` in the writer's thread (None: buffer them)."""
-        with self._cond:
+        with self._lock:
             self._receiver = receiver
 
     def read(self, max_bytes: int = 4096, timeout: float | None = None) -> bytes:
@@ -93,34 +97,36 @@ class MemoryEndpoint:
         """
         if not data:
             return
-        with self._cond:
+        with self._lock:
             if self._closed:
                 return
             self._to_host.append((0.0 if at is None else at, bytes(data)))
+            self._unread += len(data)
             self._cond.notify_all()
 
     def writable(self) -> bool:
         """Whether the host's input has room (a host that never reads fills it)."""
-        with self._cond:
-            return sum(len(chunk) for _, chunk in self._to_host) < CAPACITY
+        with self._lock:
+            return self._unread < CAPACITY
 
     def unread_by_client(self) -> int:
         """Bytes written to the host that it has not read yet (those still on the wire too)."""
-        with self._cond:
-            return sum(len(chunk) for _, chunk in self._to_host)
+        with self._lock:
+            return self._unread
 
     def discard_input(self) -> None:
         """Drop whatever the host wrote and nobody has read yet."""
-        with self._cond:
+        with self._lock:
             self._to_device.clear()
 
     def close(self) -> None:
         """Hang up: the host's reads and writes fail from now on; the name is freed. Idempotent."""
-        with self._cond:
+        with self._lock:
             if self._closed:
                 return
             self._closed = True
             self._to_host.clear()
+            self._unread = 0
             self._cond.notify_all()
         with _registry_lock:
             if _registry.get(self.path) is self:
@@ -135,19 +141,19 @@ class MemoryEndpoint:
     # The host side's half, called by MemoryPort under no lock of its own.
 
     def _attach(self, client: MemoryPort, exclusive: bool) -> bool:
-        with self._cond:
+        with self._lock:
             if self._closed or (exclusive and self._client is not None):
                 return False
             self._client = client
             return True
 
     def _detach(self, client: MemoryPort) -> None:
-        with self._cond:
+        with self._lock:
             if self._client is client:
                 self._client = None
 
     def _from_host(self, data: bytes, name: str) -> None:
-        with self._cond:
+        with self._lock:
             if self._closed:
                 raise _hung_up(name)
             receiver = self._receiver
@@ -184,27 +190,48 @@ class MemoryEndpoint:
                 if wait is not None and wait <= 0:
                     return b""
                 self._cond.wait(wait)
-            out = bytearray()
-            while self._to_host and len(out) < size and self._to_host[0][0] <= now:
-                at, chunk = self._to_host.popleft()
-                room = size - len(out)
-                if len(chunk) > room:
-                    self._to_host.appendleft((at, chunk[room:]))
-                    chunk = chunk[:room]
-                out += chunk
-            return bytes(out)
+            return self._pop_ready(size, now)
+
+    def _pop_ready(self, size: int, now: float) -> bytes:
+        """Up to ``size`` of the bytes readable at ``now``, taken (call under the lock)."""
+        to_host = self._to_host
+        at, chunk = to_host[0]
+        if at <= now and len(chunk) <= size and (len(to_host) == 1 or to_host[1][0] > now
+                                                  or len(chunk) == size):
+            to_host.popleft()  # the usual case: one reply, or one sensor line, all of it
+            self._unread -= len(chunk)
+            return chunk
+        out = bytearray()
+        while to_host and len(out) < size and to_host[0][0] <= now:
+            at, chunk = to_host.popleft()
+            room = size - len(out)
+            if len(chunk) > room:
+                to_host.appendleft((at, chunk[room:]))
+                chunk = chunk[:room]
+            out += chunk
+        self._unread -= len(out)
+        return bytes(out)
+
+    def _take_waiting(self, name: str) -> bytes:
+        """Every byte readable now, taken at once (b"" if none): a host's non-blocking read."""
+        with self._lock:
+            if self._closed:
+                raise _hung_up(name)
+            if not self._to_host:
+                return b""
+            return self._pop_ready(self._unread, time.perf_counter())
 
     def _in_waiting(self, name: str) -> int:
-        with self._cond:
+        with self._lock:
             if self._closed:
                 raise _hung_up(name)
             return self._ready(time.perf_counter())
 
     def _reset_input(self) -> None:
-        with self._cond:
+        with self._lock:
             now = time.perf_counter()
             while self._to_host and self._to_host[0][0] <= now:
-                self._to_host.popleft()
+                self._unread -= len(self._to_host.popleft()[1])
 
 
 class MemoryPort:
@@ -236,6 +263,11 @@ class MemoryPort:
 
     def read(self, size: int = 1) -> bytes:
         return self._live()._take(size, self.timeout, self.port)
+
+    def read_waiting(self) -> bytes:
+        """Every byte readable now (b"" if none), in one step: what
+        :meth:`~seriallink.link.Link.read_waiting` asks of a port."""
+        return self._live()._take_waiting(self.port)
 
     def write(self, data: bytes) -> int:
         self._live()._from_host(bytes(data), self.port)
