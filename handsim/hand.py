@@ -181,11 +181,13 @@ class VirtualHand:
         """
         if not (dt >= 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be a finite time >= 0 seconds, got {dt}")
-        for i, actuator in enumerate(self.actuators):
-            self.plant.command(i, actuator.command())
-        self.plant.advance(dt)
-        for i, actuator in enumerate(self.actuators):
-            actuator.update(self.plant.reading(i), dt)
+        plant, actuators = self.plant, self.actuators
+        command, reading = plant.command, plant.reading
+        for i, actuator in enumerate(actuators):
+            command(i, actuator.command())
+        plant.advance(dt)
+        for i, actuator in enumerate(actuators):
+            actuator.update(reading(i), dt)
 
     @property
     def goal_writes(self) -> int:

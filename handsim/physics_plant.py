@@ -140,15 +140,25 @@ class PhysicsPlant:
             raise WorldError(f"the physics diverged: positions {position}, speeds "
                              f"{np.array(speeds)}, currents {np.array(currents)} (mA)")
         readings = []
+        new = tuple.__new__  # ServoReading's fields without its __new__'s call
+        factor, factor_tau = 0.0, math.nan  # ThermalModel.advance's decay, once per tau
         for p, c, v, (lower, upper, at_lower, per_tick), thermal in zip(
                 positions, currents, speeds, self._servo_constants, self._thermal, strict=True):
             angle = lower if p < lower else upper if p > upper else p
             ticks = round(at_lower + (angle - lower) / per_tick)
             ticks = 0 if ticks < 0 else TICK_MAX if ticks > TICK_MAX else ticks
-            readings.append(ServoReading(
+            # ThermalModel.advance(c, dt), its operations in its order.
+            tau = thermal.tau_s
+            if tau != factor_tau:
+                factor, factor_tau = -math.expm1(-dt / tau), tau
+            steady = thermal.ambient_c + thermal.rise_c_per_a2 * (c / 1000.0) ** 2
+            temperature = thermal.temperature_c
+            temperature += (steady - temperature) * factor
+            thermal.temperature_c = temperature
+            readings.append(new(ServoReading, (
                 ticks, round(v) if -_INT_SAFE < v < _INT_SAFE else _to_int(v),
                 round(c) if -_INT_SAFE < c < _INT_SAFE else _to_int(c),
-                round(thermal.advance(c, dt))))
+                round(temperature))))
         return readings
 
 

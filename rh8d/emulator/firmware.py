@@ -455,7 +455,13 @@ class Firmware:
     def write(self, address: int, data: bytes) -> int:
         """WRITE, and one device's part of SYNC_WRITE and BULK_WRITE: the error code, 0 if done."""
         with self.registers.lock:
-            code = self._check_write(address, data)
+            plan = self._write_plans.get((address, len(data)))
+            if plan is None:  # _check_write's, inlined: SYNC_WRITE calls this every frame
+                code = self._check_write(address, data)
+            else:
+                access, eeprom, partial, check_values = plan
+                code = access or (StatusError.ACCESS if eeprom and self._torque_enabled()
+                                  else partial) or check_values(self.registers.memory, data)
             if not code:
                 self._apply(address, data)
             return code

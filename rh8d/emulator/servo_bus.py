@@ -172,7 +172,8 @@ class ServoBus:
         self._wire_free = 0.0
         self._goal_seen = 0
         self._goal_writes = 0
-        self._goal_changed = threading.Condition()
+        self._goal_lock = threading.RLock()  # taken directly where nobody waits
+        self._goal_changed = threading.Condition(self._goal_lock)
         self._stop = threading.Event()  # closing: the thread ends, replug() is refused
         self._worker = Worker(self._serve, name=f"servo-bus {self.path}", stop=self._stop,
                               keep_error=False)
@@ -332,9 +333,13 @@ class ServoBus:
             return self._reads((id, address, length) for id in ids)
         if inst == Instruction.BULK_READ:
             return self._reads(parse_bulk_read_params(params))
-        if inst == Instruction.SYNC_WRITE:
+        if inst == Instruction.SYNC_WRITE:  # every frame's goals: _writes, inlined
             address, _, data_by_id = parse_sync_write_params(params)
-            self._writes((id, address, data) for id, data in data_by_id.items())
+            devices, silent = self._devices, self.faults.silent_ids
+            for id, data in data_by_id.items():
+                device = devices.get(id)
+                if device is not None and id not in silent and not device.booting:
+                    device.write(address, data)
         elif inst == Instruction.BULK_WRITE:
             self._writes(parse_bulk_write_params(params))
         elif inst == Instruction.PING:
@@ -360,10 +365,12 @@ class ServoBus:
                 device.write(address, data)
 
     def _count_goal_writes(self) -> None:
-        total = sum(a.goal_writes for a in self._actuators)
+        total = 0
+        for actuator in self._actuators:
+            total += actuator.goal_writes
         if total != self._goal_seen:
             self._goal_seen = total
-            with self._goal_changed:
+            with self._goal_lock:
                 self._goal_writes += 1
                 self._goal_changed.notify_all()
 
