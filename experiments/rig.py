@@ -45,7 +45,11 @@ from seriallink.endpoint import Transport
 from synergy import PostureDecoder
 
 #: Wall seconds the simulation waits for the controller's write before stepping anyway.
-LOCKSTEP_TIMEOUT_S = 0.5
+#: Over ptys an answer takes four thread hops (frame line, reader, loop, bus); on a
+#: two-core machine loaded by other work, 0.5 s was once not enough (a handover counted one
+#: unanswered frame mid-grasp, its cycles all under 0.13 s). A controller that really
+#: stopped is found by ``check`` after the frame either way.
+LOCKSTEP_TIMEOUT_S = 2.0
 #: Wall seconds a stopped controller's thread is given to end after its last frame.
 CLOSE_WAIT_S = 5.0
 #: Wall seconds without a sensor frame before the drivers call the stream stale (generous:
