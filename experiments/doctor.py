@@ -318,11 +318,11 @@ def round_trip_check(bus: Bus, ids: Iterable[int], pings: int) -> Check:
     return Check("round trip", bus.port_name, "ok", text, data)
 
 
-def sensor_checks(port: str, seconds: float) -> list[Check]:
-    """The FTS3 stream over ``seconds``: its rate and longest gap (a gap above
-    :data:`SENSOR_STALE_S` fails it), and each fingertip's data."""
+def sensor_checks(port: str, seconds: float, stale_s: float = SENSOR_STALE_S) -> list[Check]:
+    """The FTS3 stream over ``seconds``: its rate and longest gap (a gap above ``stale_s``
+    fails it), and each fingertip's data."""
     try:
-        with FTS3(port, stale_after_s=SENSOR_STALE_S) as sensors:
+        with FTS3(port, stale_after_s=stale_s) as sensors:
             frames = _collect(sensors, seconds)
             rejects = sensors.stats.rejects
     except (FTS3Error, OSError) as exc:

@@ -155,11 +155,16 @@ def test_the_latency_timer_and_its_fix(tmp_path: Path) -> None:
     assert latency_timer_check("/dev/pts/3", None, None).status == "ok"
 
 
+#: The stream's gap limit in the tests of the fingertips' data, not of the stream's timing: the
+#: virtual board's thread on a loaded two-core machine can miss 0.1 s (the doctor's limit).
+LOADED_STALE_S = 1.0
+
+
 def test_a_missing_fingertip_is_named() -> None:
     present = np.ones((5, 3), dtype=bool)
     present[4] = False  # no little-finger sensor fitted
     with VirtualFTS3Board(present=present) as board:
-        stream, *tips = sensor_checks(board.path, 0.3)
+        stream, *tips = sensor_checks(board.path, 0.3, stale_s=LOADED_STALE_S)
     assert stream.status == "ok" and 40 < stream.data["rate_hz"] < 60  # 50 Hz board
     assert [t.status for t in tips] == ["ok"] * 4 + ["fail"]
     assert tips[4].subject == "little" and "no valid data" in tips[4].detail
@@ -168,7 +173,7 @@ def test_a_missing_fingertip_is_named() -> None:
 def test_a_fingertip_with_gaps_in_its_data_is_named() -> None:
     with VirtualFTS3Board() as board:
         board.inject(EmptySensor(sensor=1, frames=5))  # index: five empty lines, then data
-        _, *tips = sensor_checks(board.path, 0.4)
+        _, *tips = sensor_checks(board.path, 0.4, stale_s=LOADED_STALE_S)
     assert [t.status for t in tips] == ["ok", "fail", "ok", "ok", "ok"]
     assert tips[1].subject == "index" and "valid data in only" in tips[1].detail
     assert tips[1].data["frames"] - tips[1].data["valid_frames"] == 5
