@@ -53,6 +53,9 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
     view.add_argument("--sensor-port", required=True, help="the FTS3 sensor port")
     view.add_argument("--side", choices=sorted(MAIN_BOARD_ID), default="right",
                       help="which hand (default: right)")
+    view.add_argument("--calibration", metavar="CAL.json",
+                      help="the hand's tick-to-radian calibration (default: the published "
+                      "ranges)")
     view.add_argument("--rate", type=real(above=0.0), default=SCENE_RATE_HZ, metavar="HZ",
                       help=f"most messages a second (default {SCENE_RATE_HZ:g})")
     view.add_argument("--duration", type=positive_seconds, metavar="S",
@@ -83,7 +86,7 @@ def run_view(args: argparse.Namespace) -> int:
     from rh8d.hand import RH8D
 
     side: Side = args.side
-    with RH8D.open(args.port) as hand, \
+    with RH8D.open(args.port, side, calibration=args.calibration) as hand, \
             FTS3(args.sensor_port, stale_after_s=STALE_AFTER_S) as sensors, \
             start_live_view(args, side, hand, sensors) as view:
         stop = threading.Event()
@@ -156,7 +159,7 @@ def _view_ports(args: argparse.Namespace, served: Any) -> None:
 
     side: Side = args.side
     try:
-        with RH8D.open(served.control_port) as hand, \
+        with RH8D.open(served.control_port, side) as hand, \
                 FTS3(served.sensor_port, stale_after_s=STALE_AFTER_S) as sensors, \
                 start_live_view(args, side, hand, sensors) as view:
             stream_hand(hand, sensors, view.publish, side=side)
