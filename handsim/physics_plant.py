@@ -73,8 +73,9 @@ class PhysicsPlant:
 
     def sync(self) -> None:
         """Take the world's posture as the servos' setpoints (after a world reset)."""
-        self._setpoint = self.world.actuator_positions()
-        self._readings = self._read(0.0, self._setpoint)
+        position = self.world.actuator_positions()
+        self._setpoint: list[float] = position.tolist()
+        self._readings = self._read(0.0, position)
 
     def command(self, index: int, command: ServoCommand) -> None:
         """Actuator ``index``'s goal registers; applied at the next :meth:`advance`."""
@@ -93,11 +94,10 @@ class PhysicsPlant:
                 top[i] = min(cmd.speed_raw * self._speed_unit_ticks_s or math.inf,
                              NO_LOAD_SPEED_TICKS_S)
                 effort[i] = min(cmd.effort_cap_ma / STALL_CURRENT_MA, 1.0)
-        self._enabled = np.array(enabled)
-        self._all_enabled = all(enabled)
-        self._goal_rad = (self._lower_rad + (np.array(ticks) - self._tick_at_lower)
-                          * self._rad_per_tick)
-        self._reach_rad_s = np.array(top) * self._abs_rad_per_tick
+        self._enabled = enabled
+        self._goal_rad: list[float] = (self._lower_rad + (np.array(ticks) - self._tick_at_lower)
+                                       * self._rad_per_tick).tolist()
+        self._reach_rad_s: list[float] = (np.array(top) * self._abs_rad_per_tick).tolist()
         self._effort = np.array(effort)
         self._effort_torque = self._effort * self._stall  # the torque limits the efforts ask for
         self._planned = True
@@ -108,15 +108,42 @@ class PhysicsPlant:
             self._plan_commands()
         world = self.world
         position = world.actuator_positions()  # nothing below moves the joints
-        reach = self._reach_rad_s * dt
-        moved = self._setpoint + np.minimum(np.maximum(self._goal_rad - self._setpoint, -reach),
-                                            reach)
-        setpoint = moved if self._all_enabled else np.where(self._enabled, moved, position)
+        setpoint = self._setpoints(dt, position)
         if self._effort_torque.tolist() != world.actuator_force_limits().tolist():
             world.set_effort_fractions(self._effort)  # only on a change: it is not free
-        world.set_actuator_targets(setpoint, ramp_s=dt)  # a NaN dt is refused: nothing kept
+        world.set_actuator_targets(np.array(setpoint), ramp_s=dt)  # a NaN dt: nothing kept
         self._setpoint = setpoint
         self._readings = self._read(dt, position)
+
+    def _setpoints(self, dt: float, position: FloatArray) -> list[float]:
+        """Each target ``dt`` further toward its goal at its speed (the joint's position where
+        torque is off): setpoint + minimum(maximum(goal - setpoint, -reach), reach).
+
+        For ``dt > 0`` in floats, numpy's operations in its order: ``reach`` is then never
+        zero, so maximum and minimum meet no tie of a zero and its negative (where numpy's
+        vector loops and a comparison may pick different zeros), and keep a NaN as they do.
+        """
+        if not dt > 0:  # a standstill (or a bad dt the world refuses): numpy's own
+            reach = np.array(self._reach_rad_s) * dt
+            last = np.array(self._setpoint)
+            moved = last + np.minimum(np.maximum(np.array(self._goal_rad) - last, -reach),
+                                      reach)
+            out: list[float] = np.where(self._enabled, moved, position).tolist()
+            return out
+        setpoint = []
+        for last_f, goal, top, enabled, at in zip(self._setpoint, self._goal_rad,
+                                                  self._reach_rad_s, self._enabled,
+                                                  position.tolist(), strict=True):
+            if not enabled:
+                setpoint.append(at)
+                continue
+            reach_f = top * dt
+            step = goal - last_f
+            low = -reach_f
+            step = step if step >= low or step != step else low
+            step = step if step <= reach_f or step != step else reach_f
+            setpoint.append(last_f + step)
+        return setpoint
 
     def reading(self, index: int) -> ServoReading:
         """What actuator ``index``'s sensors measured at the last :meth:`advance`."""

@@ -397,6 +397,35 @@ def test_the_plants_readings_are_the_numpy_conversion(
             assert world.actuator_targets().tobytes() == before.tobytes()  # a ramp, not a jump
 
 
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(servo_commands, min_size=8, max_size=8),
+       st.lists(st.floats(-3.0, 3.0) | st.sampled_from([0.0, -0.0]), min_size=8, max_size=8),
+       st.floats(1e-6, 0.1) | st.sampled_from([0.0, 0.02]))
+def test_the_plants_setpoints_are_the_numpy_formula(
+        commands: list[ServoCommand], last: list[float], dt: float) -> None:
+    """Each target moves at most its speed toward its goal: the plant's floats are numpy's
+    setpoint + minimum(maximum(goal - setpoint, -reach), reach) to the bit, the joint's
+    position where torque is off (dt 0 included)."""
+    world = _shared_world()
+    plant = PhysicsPlant(world)
+    for i, command in enumerate(commands):
+        plant.command(i, command)
+    plant._plan_commands()
+    plant._setpoint = list(last)
+    position = world.actuator_positions()
+    reach = np.array(plant._reach_rad_s) * dt
+    setpoint = np.array(last)
+    moved = setpoint + np.minimum(np.maximum(np.array(plant._goal_rad) - setpoint, -reach),
+                                  reach)
+    want = np.where([c.torque_enabled for c in commands], moved, position)
+    assert np.array(plant._setpoints(dt, position)).tobytes() == want.tobytes()
+
+
+@functools.cache
+def _shared_world() -> World:
+    return World("bottle")
+
+
 @given(st.floats(allow_nan=False, allow_infinity=False) | st.floats(-1e4, 1e4)
        | st.integers(-2**70, 2**70).map(float) | st.sampled_from([0.5, 1.5, 2.5, -0.5, -2.5]))
 def test_a_reading_rounds_as_numpy_does(value: float) -> None:
