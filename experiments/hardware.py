@@ -116,6 +116,8 @@ def run_on_hardware(experiment: object, config: object,
         loop = GraspLoop(hand, sensors, decoder, FixedArmPose(), params=params, log=log,
                          frame_timeout_s=STALE_AFTER_S, keep_history=True)
         loop.describe_scene(urdf=urdf_path("right").read_text())  # Foxglove draws the hand
+        if config.on_loop is not None:
+            config.on_loop(loop)
         with loop:
             loop.start()
             operator(steps[0])

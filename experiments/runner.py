@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from controller.law import ACTIVE_FINGERS, GraspType, Mode
-from controller.loop import LoopStopped
+from controller.loop import GraspLoop, LoopStopped
 from controller.params import ControllerParams
 from experiments.arm import ArmError
 from experiments.measure import DROP_DISTANCE_M, Recorder
@@ -102,6 +102,9 @@ class RunConfig:
     #: None: ``LOT_KG``, ``LOTS``).
     lot_kg: float | None = None
     lots: int | None = None
+    #: On a real hand: called with the grasp loop once it is built, before it runs (a live
+    #: view adds its listener). A virtual run wraps ``controller`` instead.
+    on_loop: Callable[[GraspLoop], None] | None = None
 
 
 @dataclass(frozen=True)

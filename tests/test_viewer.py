@@ -165,8 +165,7 @@ def test_an_experiment_with_foxglove_streams_its_loop(
         monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
         tmp_path: Any) -> None:
     """``--foxglove`` on an experiment starts a server on loopback and the grasp loop
-    publishes its standard channels there, the grasp channel included; with a real hand's
-    ports it is a usage error."""
+    publishes its standard channels there, the grasp channel included."""
     from experiments import EXPERIMENTS
     from experiments.cli import main as run_program
 
@@ -184,7 +183,30 @@ def test_an_experiment_with_foxglove_streams_its_loop(
     assert code == 0 and "foxglove: ws://127.0.0.1:" in err
     assert published[GRASP] > 100 and published[FORCES] == published[GRASP]
     assert published[OBJECT] == published[GRASP]
+
+
+def test_a_real_hand_s_run_with_foxglove_streams_its_loop(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        virtual_hand: Any, tmp_path: Any) -> None:
+    """``--foxglove`` with a hand's ports (the virtual hand's ptys, whose pads feel nothing):
+    the hardware runner's loop publishes the hand's channels to a server on loopback."""
+    from experiments import EXPERIMENTS
+    from experiments.cli import main as run_program
+
+    published: dict[str, int] = {}
+    original = LiveView.publish
+
+    def counting(self: LiveView, time_s: float, messages: Any) -> None:
+        for topic, _ in messages:
+            published[topic] = published.get(topic, 0) + 1
+        original(self, time_s, messages)
+    monkeypatch.setattr(LiveView, "publish", counting)
     code = run_program(EXPERIMENTS["pick_and_place"],
-                       ["--foxglove", "--port", "a", "--sensor-port", "b", "--step-s", "1"])
-    err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1 and "--foxglove" in err
+                       ["--foxglove", "--foxglove-port", "0", "--port", virtual_hand.control_port,
+                        "--sensor-port", virtual_hand.sensor_port, "--step-s", "0.3",
+                        "--out", str(tmp_path)])
+    shown = capsys.readouterr()
+    assert code == 1 and "foxglove: ws://127.0.0.1:" in shown.err
+    assert "not held" in shown.out, shown.out
+    assert published[GRASP] > 10 and published[FORCES] == published[GRASP]
+    assert published.get(JOINT_STATES, 0) >= 1 and OBJECT not in published  # no ground truth
