@@ -368,6 +368,14 @@ class FTS3:
                 last_reject=self._last_reject,
             )
 
+    def frame_counts(self) -> tuple[int, int]:
+        """``(frames, missed_frames)`` of :attr:`stats`, without the rest of the snapshot:
+        what a control loop reads every cycle."""
+        with self._lock:
+            if self._error is None and not self._closed:
+                self._catch_up()
+            return self._count, self._missed
+
     # -- reader ---------------------------------------------------------------------------
 
     def _new_parser(self) -> FrameParser:

@@ -237,7 +237,9 @@ def test_stalled_stream_is_detected_and_the_gap_counted() -> None:
         time.sleep(0.35)
         frame = sensors.wait_frame(1.0)
         stats = sensors.stats
+        counts = sensors.frame_counts()
     assert not stats.stale and frame.age_s() < 0.1
+    assert counts == (stats.frames, stats.missed_frames) and counts[1] > 0
     assert stats.timestamp_gaps == 1 and 15 <= stats.missed_frames <= 22
 
 
