@@ -462,7 +462,8 @@ class FTS3:
                 else:
                     self._n_notices += 1
                     _log.info("FTS3 board says: %s", event.text)
-            self._cond.notify_all()
+            if self._threaded:  # without a reader thread nobody waits on the condition
+                self._cond.notify_all()
 
     def _accept(self, frame: ForceFrame) -> None:
         if self._tare_frames is not None:

@@ -63,6 +63,7 @@ class MemoryEndpoint:
         self._cond = threading.Condition(self._lock)
         self._to_host: deque[tuple[float, bytes]] = deque()  # (readable at, bytes)
         self._unread = 0  # the bytes in _to_host
+        self._waiting = 0  # threads in a wait on the condition: whom a write must wake
         self._to_device = bytearray()
         self._receiver: Receiver | None = None
         self._closed = False
@@ -83,7 +84,11 @@ class MemoryEndpoint:
         """Bytes the host wrote, waiting at most ``timeout`` s; b"" if none came or closed."""
         with self._cond:
             if not self._to_device and not self._closed:
-                self._cond.wait_for(lambda: self._to_device or self._closed, timeout)
+                self._waiting += 1
+                try:
+                    self._cond.wait_for(lambda: self._to_device or self._closed, timeout)
+                finally:
+                    self._waiting -= 1
             if self._closed:
                 return b""
             data = bytes(self._to_device[:max_bytes])
@@ -102,7 +107,8 @@ class MemoryEndpoint:
                 return
             self._to_host.append((0.0 if at is None else at, bytes(data)))
             self._unread += len(data)
-            self._cond.notify_all()
+            if self._waiting:
+                self._cond.notify_all()
 
     def writable(self) -> bool:
         """Whether the host's input has room (a host that never reads fills it)."""
@@ -189,7 +195,11 @@ class MemoryEndpoint:
                     wait = due if wait is None else min(wait, due)
                 if wait is not None and wait <= 0:
                     return b""
-                self._cond.wait(wait)
+                self._waiting += 1
+                try:
+                    self._cond.wait(wait)
+                finally:
+                    self._waiting -= 1
             return self._pop_ready(size, now)
 
     def _pop_ready(self, size: int, now: float) -> bytes:
