@@ -210,3 +210,48 @@ def test_a_real_hand_s_run_with_foxglove_streams_its_loop(
     assert "not held" in shown.out, shown.out
     assert published[GRASP] > 10 and published[FORCES] == published[GRASP]
     assert published.get(JOINT_STATES, 0) >= 1 and OBJECT not in published  # no ground truth
+
+
+def test_rh8d_sim_with_foxglove_streams_the_hand_it_serves(tmp_path: Any) -> None:
+    """``rh8d sim --foxglove`` in its own process: a client on the URL it prints sees the
+    standard channels and the tare and clear-errors services, and gets fingertip forces."""
+    import subprocess
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "experiments.command", "sim", "--foxglove",
+         "--foxglove-port", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert process.stderr is not None
+        url = None
+        deadline = time.monotonic() + 30.0
+        while url is None and time.monotonic() < deadline:
+            line = process.stderr.readline()
+            assert line, "rh8d sim ended before it served the live view"
+            if line.startswith("foxglove: "):
+                url = line.split(" ", 1)[1].strip()
+        assert url is not None and url.startswith("ws://127.0.0.1:")
+        with sync_client.connect(url, subprotocols=["foxglove.sdk.v1"]) as ws:
+            channels: dict[str, int] = {}
+            services: set[str] = set()
+            deadline = time.monotonic() + 10.0
+            while (FINGERTIPS not in channels or len(services) < 2) \
+                    and time.monotonic() < deadline:
+                frame = ws.recv(timeout=10.0)
+                if isinstance(frame, str):
+                    message = json.loads(frame)
+                    if message["op"] == "advertise":
+                        channels |= {c["topic"]: c["id"] for c in message["channels"]}
+                    elif message["op"] == "advertiseServices":
+                        services |= {s["name"] for s in message["services"]}
+            assert services == {TARE, CLEAR_ERRORS}
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": 1, "channelId": channels[FINGERTIPS]}]}))
+            data = None
+            while data is None and time.monotonic() < deadline:
+                frame = ws.recv(timeout=10.0)
+                if isinstance(frame, bytes) and frame[0] == _MESSAGE_DATA:
+                    data = json.loads(frame[13:])
+            assert data is not None and len(data["normal_n"]) == 5
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
