@@ -174,6 +174,7 @@ class ServoBus:
         self._goal_writes = 0
         self._goal_lock = threading.RLock()  # taken directly where nobody waits
         self._goal_changed = threading.Condition(self._goal_lock)
+        self._goal_waiting = 0  # threads in wait_goal_write: whom a goal write must wake
         self._stop = threading.Event()  # closing: the thread ends, replug() is refused
         self._worker = Worker(self._serve, name=f"servo-bus {self.path}", stop=self._stop,
                               keep_error=False)
@@ -235,8 +236,12 @@ class ServoBus:
         """
         if not timeout >= 0:
             raise ValueError(f"timeout must be >= 0 seconds, got {timeout}")
-        with self._goal_changed:
-            self._goal_changed.wait_for(lambda: self._goal_writes > after, timeout)
+        with self._goal_lock:
+            self._goal_waiting += 1
+            try:
+                self._goal_changed.wait_for(lambda: self._goal_writes > after, timeout)
+            finally:
+                self._goal_waiting -= 1
             return self._goal_writes
 
     # The serving thread.
@@ -372,7 +377,8 @@ class ServoBus:
             self._goal_seen = total
             with self._goal_lock:
                 self._goal_writes += 1
-                self._goal_changed.notify_all()
+                if self._goal_waiting:
+                    self._goal_changed.notify_all()
 
     def _send(self, replies: list[tuple[Firmware, bytes]]) -> None:
         if not replies:
