@@ -265,13 +265,21 @@ class Bus:
         ``values`` is ``{id: {register name: value}}``, the shape :meth:`sync_read` returns;
         every id must give every register (ValueError otherwise, and nothing is sent).
         """
+        self._send_unanswered(self._sync_write_request(registers, values))
+
+    def _sync_write_request(
+        self, registers: Iterable[Register] | Block, values: Mapping[int, Mapping[str, int]]
+    ) -> bytes:
+        """The SYNC_WRITE packet of :meth:`sync_write` (ValueError as there)."""
         block, _, pack, rows = self._codec(registers)
         params = rows(values)
         if params is None:  # not the usual case: the plain path encodes it or says what is wrong
             data = {id: pack(regs) for id, regs in values.items()}
-            request = encode_sync_write(block.address, block.length, data)
-        else:
-            request = encode_instruction(BROADCAST_ID, Instruction.SYNC_WRITE, params)
+            return encode_sync_write(block.address, block.length, data)
+        return encode_instruction(BROADCAST_ID, Instruction.SYNC_WRITE, params)
+
+    def _send_unanswered(self, request: bytes) -> None:
+        """Send a request nobody replies to (a SYNC_WRITE encoded by this bus)."""
         self._transact(request, [], alerts=False)
 
     def bulk_read(

@@ -80,6 +80,9 @@ class RH8D:
         self.ids: dict[str, int] = {n: self.board_id + 1 + i for i, n in enumerate(ACTUATORS)}
         self._id_list = list(self.ids.values())
         self._closed = False
+        #: The last command's (calibration, speed, targets, SYNC_WRITE packet, angles sent).
+        self._last_command: tuple[Calibration, float | None, tuple[tuple[str, float], ...],
+                                  bytes, dict[str, float]] | None = None
 
     @classmethod
     def open(
@@ -131,18 +134,31 @@ class RH8D:
         and rounding to a tick. ValueError for an unknown joint or a non-finite number, in
         which case nothing is sent.
         """
-        self._check_names(targets)
-        calibration, ids = self.calibration, self.ids
-        ticks = calibration.goal_ticks(targets)
-        if speed is None:
-            rows = {ids[n]: {"goal_position": t, "goal_speed": 0} for n, t in ticks.items()}
+        calibration = self.calibration
+        items = tuple(targets.items())
+        last = self._last_command
+        # A held grasp sends the same targets frame after frame: the same packet and angles
+        # (the calibration is immutable; equal targets give equal ticks, and a target or
+        # speed that is refused, NaN included, is never kept).
+        if last is not None and last[0] is calibration and last[1] == speed \
+                and last[2] == items:
+            request, sent = last[3], last[4]
         else:
-            rows = {ids[n]: {"goal_position": t,
-                             "goal_speed": calibration.speed_to_units(n, speed)}
-                    for n, t in ticks.items()}
-        if rows:
-            self.bus.sync_write(ACTUATOR_GOAL_BLOCK, rows)
-        return calibration.angles(ticks)
+            self._check_names(targets)
+            ids = self.ids
+            ticks = calibration.goal_ticks(targets)
+            if speed is None:
+                rows = {ids[n]: {"goal_position": t, "goal_speed": 0} for n, t in ticks.items()}
+            else:
+                rows = {ids[n]: {"goal_position": t,
+                                 "goal_speed": calibration.speed_to_units(n, speed)}
+                        for n, t in ticks.items()}
+            request = self.bus._sync_write_request(ACTUATOR_GOAL_BLOCK, rows) if rows else b""
+            sent = calibration.angles(ticks)
+            self._last_command = (calibration, speed, items, request, sent)
+        if request:
+            self.bus._send_unanswered(request)
+        return dict(sent)
 
     def clear_errors(self, joints: Iterable[str] | None = None) -> None:
         """Zero the hardware-error register of ``joints`` (default: all) with one SYNC_WRITE.

@@ -109,6 +109,33 @@ def test_command_is_one_sync_write_of_goal_and_speed(
     assert register(virtual_hand, 37, "goal_position") != untouched
 
 
+def test_a_repeated_command_sends_the_same_packet_again(
+    rh8d: RH8D, virtual_hand: VirtualHand
+) -> None:
+    """The same targets again (a held grasp) are written again, byte for byte, and answer
+    the same angles; another speed, target or calibration is encoded afresh."""
+    targets = {"index_flexion": 0.5, "middle_flexion": 0.25}
+    packets: list[bytes] = []
+    send = rh8d.bus._send_unanswered
+    rh8d.bus._send_unanswered = lambda request: (packets.append(request), send(request))[1]
+    writes = virtual_hand.servo(36).goal_writes
+    first = rh8d.command(targets)
+    first["index_flexion"] = 9.0  # the caller's own copy
+    again = rh8d.command(dict(targets))
+    slower = rh8d.command(targets, speed=1.0)
+    moved = rh8d.command({"index_flexion": 0.5, "middle_flexion": 0.3})
+    rh8d.calibration = Calibration(joints={**CAL.joints, "index_flexion": JointCalibration(
+        lower_rad=0.0, upper_rad=1.57, tick_at_lower=4095, tick_at_upper=0)})
+    flipped = rh8d.command({"index_flexion": 0.5, "middle_flexion": 0.3})
+    settle(rh8d)
+    assert packets[0] == packets[1] and len(set(packets)) == 4
+    assert again == CAL.angles(CAL.goal_ticks(targets)) != first
+    assert slower == again and moved["middle_flexion"] != again["middle_flexion"]
+    assert flipped["index_flexion"] == pytest.approx(0.5, abs=0.001)
+    assert register(virtual_hand, 36, "goal_position") == round(4095 - 0.5 / 1.57 * 4095)
+    assert virtual_hand.servo(36).goal_writes == writes + 5
+
+
 def test_command_clamps_to_limits(rh8d: RH8D, virtual_hand: VirtualHand) -> None:
     sent = rh8d.command({"thumb_flexion": 5.0, "thumb_adduction": -3.0})
     settle(rh8d)
