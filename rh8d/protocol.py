@@ -558,6 +558,11 @@ class Decoder:
             raise ValueError(f"max_packet_size {max_packet_size} cannot hold any packet")
         self.max_packet_size = max_packet_size
         self._buf = bytearray()
+        # The last feed that began and ended on an empty buffer, and what it gave: an
+        # emulated servo bus hears the same SYNC_WRITE frame after frame (events are frozen).
+        self._last_in = b""
+        self._last_out: tuple[Event, ...] = ()
+        self._last_size = max_packet_size  # the bound that last feed was decoded under
 
     def pending(self) -> int:
         """Bytes held back because they may be the start of a packet still arriving."""
@@ -566,6 +571,10 @@ class Decoder:
     def feed(self, data: bytes) -> list[Event]:
         """Everything ``data`` completes, in stream order; an incomplete packet waits."""
         buf = self._buf
+        if not buf and data == self._last_in and data \
+                and self._last_size == self.max_packet_size:
+            return list(self._last_out)
+        empty_before = not buf
         buf += data
         events: list[Event] = []
         pos = 0
@@ -599,4 +608,7 @@ class Decoder:
             events.append(Rejected(reason, bytes(buf[pos:skip])))
             pos = skip
         del buf[:pos]
+        if empty_before and not buf:
+            self._last_in, self._last_out = bytes(data), tuple(events)
+            self._last_size = self.max_packet_size
         return events

@@ -164,6 +164,10 @@ class ServoBus:
         self._stable_path = stable_path
         self._transport: Transport = transport
         self._decoder = Decoder()  # the in-process line's (the thread keeps its own)
+        # The last SYNC_WRITE's parameters (by identity: the decoder's repeated packet) and
+        # their parse, which only the writes read.
+        self._sync_write_of: bytes | None = None
+        self._sync_write: tuple[int, dict[int, bytes]] = (0, {})
         self._plug_lock = threading.Lock()
         self._endpoint: DeviceEndpoint | None = self._plug_in()
         self._serving = self._endpoint  # where the request being answered came from
@@ -339,7 +343,11 @@ class ServoBus:
         if inst == Instruction.BULK_READ:
             return self._reads(parse_bulk_read_params(params))
         if inst == Instruction.SYNC_WRITE:  # every frame's goals: _writes, inlined
-            address, _, data_by_id = parse_sync_write_params(params)
+            if params is self._sync_write_of:  # the decoder's packet again: its parse too
+                address, data_by_id = self._sync_write
+            else:
+                address, _, data_by_id = parse_sync_write_params(params)
+                self._sync_write_of, self._sync_write = params, (address, data_by_id)
             devices, silent = self._devices, self.faults.silent_ids
             for id, data in data_by_id.items():
                 device = devices.get(id)
