@@ -137,8 +137,7 @@ class FTS3Fingertips:
         return reading_from_frame(self.driver.wait_frame(timeout_s), self.driver.settings)
 
     def counts(self) -> ReadingCounts:
-        stats = self.driver.stats
-        return ReadingCounts(stats.frames, stats.missed_frames)
+        return ReadingCounts(*self.driver.frame_counts())
 
 
 #: What the grasp controllers accept as sensors: an implementation, or an FTS3 to wrap.
