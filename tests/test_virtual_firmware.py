@@ -530,18 +530,22 @@ def test_paced_replies_wait_for_each_servos_return_delay() -> None:
         link = Link(hand.control_port)
         request = p.encode_sync_read(ACTUATOR_IDS, 36, 2)
 
-        def fastest() -> float:
+        def fastest(delay: bytes) -> float:
+            link.exchange(p.encode_sync_write(5, 1, {id: delay for id in ACTUATOR_IDS}))
             took = []
-            for _ in range(5):
+            for _ in range(3):
                 start = time.perf_counter()
                 link.send(request)
                 assert len(link.raw(8 * 13)) == 8 * 13
                 took.append(time.perf_counter() - start)
             return min(took)
 
-        quick = fastest()
-        link.exchange(p.encode_sync_write(5, 1, {id: b"\xfa" for id in ACTUATOR_IDS}))
-        assert fastest() >= quick + 8 * 250 * 2e-6 * 0.9  # 500 us more before each reply
+        # The two delays take turns, so a change in the machine's load falls on both alike.
+        quick, slow = [], []
+        for _ in range(5):
+            quick.append(fastest(b"\x02"))  # the default: 4 us before each reply
+            slow.append(fastest(b"\xfa"))  # 500 us before each reply
+        assert min(slow) >= min(quick) + 8 * (250 - 2) * 2e-6 * 0.9
         link.serial.close()
 
 
