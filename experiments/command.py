@@ -34,6 +34,7 @@ from rh8d.cli_args import (
     positive_int,
     positive_seconds,
     real,
+    run_command,
 )
 from rh8d.errors import RH8DError
 from seriallink.errors import LinkError
@@ -217,19 +218,7 @@ def _print_sweep(rows: list[dict[str, object]], out: Path) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; its exit status (see the module's docstring)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
-    where = f"{parser.prog} {args.command}"
-    try:
-        result: int = args.handler(args)
-    except UsageError as exc:
-        print(f"{where}: error: {one_line(exc)}", file=sys.stderr)
-        return 2
-    except EXPECTED_ERRORS as exc:
-        print(f"{where}: {one_line(exc)}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return 130
-    return result
+    return run_command(parser, argv, EXPECTED_ERRORS)
 
 
 if __name__ == "__main__":

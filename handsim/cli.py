@@ -16,7 +16,7 @@ from typing import Any
 
 import handsim.hand as virtual_hand
 from fts3.errors import FTS3Error
-from rh8d.cli_args import CommandParser, UsageError, one_line
+from rh8d.cli_args import CommandParser, run_command
 from rh8d.errors import RH8DError
 from seriallink.errors import LinkError
 
@@ -99,19 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = CommandParser(prog="python -m handsim.cli",
                            description="The virtual RH8D and the hand's model files.")
     register(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
-    args = parser.parse_args(argv)
-    where = f"{parser.prog} {args.command}"
-    try:
-        result: int = args.handler(args)
-    except UsageError as exc:
-        print(f"{where}: error: {one_line(exc)}", file=sys.stderr)
-        return 2
-    except _EXPECTED_ERRORS as exc:
-        print(f"{where}: {one_line(exc)}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return 130
-    return result
+    return run_command(parser, argv, _EXPECTED_ERRORS)
 
 
 if __name__ == "__main__":

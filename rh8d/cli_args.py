@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 from rh8d.protocol import MAX_ID
@@ -33,6 +34,26 @@ class CommandParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {one_line(message)}\n")
+
+
+def run_command(parser: argparse.ArgumentParser, argv: Sequence[str] | None,
+                expected: tuple[type[BaseException], ...]) -> int:
+    """Parse ``argv`` and run the chosen subcommand's ``handler``: its status, or 2 with one
+    line for a :class:`UsageError`, 1 with one line for an ``expected`` error, 130 on Ctrl-C;
+    anything else is a bug and keeps its traceback."""
+    args = parser.parse_args(argv)
+    where = f"{parser.prog} {args.command}"
+    try:
+        result: int = args.handler(args)
+    except UsageError as exc:
+        print(f"{where}: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+    except expected as exc:
+        print(f"{where}: {one_line(exc)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    return result
 
 
 def one_line(message: object) -> str:

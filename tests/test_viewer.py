@@ -161,14 +161,9 @@ def test_without_the_sdk_a_one_line_error_says_what_to_install(
     assert code == 1 and err.count("\n") == 1 and INSTALL_HINT in err
 
 
-def test_an_experiment_with_foxglove_streams_its_loop(
-        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
-        tmp_path: Any) -> None:
-    """``--foxglove`` on an experiment starts a server on loopback and the grasp loop
-    publishes its standard channels there, the grasp channel included."""
-    from experiments import EXPERIMENTS
-    from experiments.cli import main as run_program
-
+def _count_published(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """How many messages every live view publishes per topic, from now on (counted, then
+    published as usual)."""
     published: dict[str, int] = {}
     original = LiveView.publish
 
@@ -177,6 +172,18 @@ def test_an_experiment_with_foxglove_streams_its_loop(
             published[topic] = published.get(topic, 0) + 1
         original(self, time_s, messages)
     monkeypatch.setattr(LiveView, "publish", counting)
+    return published
+
+
+def test_an_experiment_with_foxglove_streams_its_loop(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        tmp_path: Any) -> None:
+    """``--foxglove`` on an experiment starts a server on loopback and the grasp loop
+    publishes its standard channels there, the grasp channel included."""
+    from experiments import EXPERIMENTS
+    from experiments.cli import main as run_program
+
+    published = _count_published(monkeypatch)
     code = run_program(EXPERIMENTS["pick_and_place"],
                        ["--foxglove", "--foxglove-port", "0", "--out", str(tmp_path)])
     err = capsys.readouterr().err
@@ -193,14 +200,7 @@ def test_a_real_hand_s_run_with_foxglove_streams_its_loop(
     from experiments import EXPERIMENTS
     from experiments.cli import main as run_program
 
-    published: dict[str, int] = {}
-    original = LiveView.publish
-
-    def counting(self: LiveView, time_s: float, messages: Any) -> None:
-        for topic, _ in messages:
-            published[topic] = published.get(topic, 0) + 1
-        original(self, time_s, messages)
-    monkeypatch.setattr(LiveView, "publish", counting)
+    published = _count_published(monkeypatch)
     code = run_program(EXPERIMENTS["pick_and_place"],
                        ["--foxglove", "--foxglove-port", "0", "--port", virtual_hand.control_port,
                         "--sensor-port", virtual_hand.sensor_port, "--step-s", "0.3",
