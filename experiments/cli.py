@@ -16,19 +16,17 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 from controller.law import GraspType
-from controller.loop import GraspLoop
 from controller.params import ControllerParams
 from experiments.command import EXPECTED_ERRORS
-from experiments.rig import synergy_factory
 from experiments.runner import LOT_KG, LOTS, Experiment, RunConfig, choose_grasp, run_experiment
 from handsim import objects
 from rh8d.cli_args import CommandParser, integer, one_line, positive_seconds, real
 from seriallink.endpoint import TRANSPORTS
-from viewer.cli import add_server_arguments, live_factory, start_live_view
+from viewer.cli import add_server_arguments, live_loop_hook
 from viewer.errors import ViewerError
 from viewer.live import LiveView
 
@@ -112,18 +110,6 @@ def _interactive() -> bool:
     return sys.stdin is not None and sys.stdin.isatty()
 
 
-def _live_on_hand(args: argparse.Namespace, views: list[LiveView]) -> Callable[[GraspLoop], None]:
-    """A live view for a real hand's run, started now (appended to ``views`` for the caller
-    to close); the returned hook gives it the run's grasp loop. No services: a tare in the
-    middle of a grasp would change the run."""
-    view = start_live_view(args, "right", None, None)
-    views.append(view)
-
-    def attach(loop: GraspLoop) -> None:
-        loop.add_scene_listener(view.publish)
-    return attach
-
-
 def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
     """Run ``experiment`` with the options in ``argv``; 0 on success, 1 on a failed or
     stopped run (one line), 2 on bad options."""
@@ -148,17 +134,14 @@ def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
         print(note, file=sys.stderr, flush=True)
     lot_g, lots = (args.lot_g, args.lots) if experiment.coin_lots else (None, None)
     views: list[LiveView] = []
-    virtual = args.port is None
-    factory = (live_factory(synergy_factory, args, views) if args.foxglove and virtual
-               else synergy_factory)
+    on_loop = live_loop_hook(args, views) if args.foxglove else None
     try:
-        on_loop = None if virtual or not args.foxglove else _live_on_hand(args, views)
         params = ControllerParams.load(args.params) if args.params else RunConfig().params
         config = RunConfig(object=args.object, mass_kg=args.mass, friction=args.friction,
                            grasp_type=grasp, seed=args.seed, speed=args.speed,
                            out_dir=args.out, port=args.port, sensor_port=args.sensor_port,
                            params=params, prompt=ask_on_stderr, step_s=args.step_s,
-                           transport=args.transport, controller=factory,
+                           transport=args.transport,
                            lot_kg=None if lot_g is None else lot_g / 1000, lots=lots,
                            on_loop=on_loop)
         outcome = run_experiment(experiment, config)

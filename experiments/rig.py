@@ -200,8 +200,10 @@ class VirtualRig:
         self._wall0 = time.perf_counter()
 
     def start(self, factory: ControllerFactory, params: ControllerParams,
-              log: Path | None, grasp_type: GraspType) -> GraspController:
-        """Open the drivers on the ptys, start physics and the controller."""
+              log: Path | None, grasp_type: GraspType,
+              on_loop: Callable[[GraspLoop], None] | None = None) -> GraspController:
+        """Open the drivers on the ptys, start physics and the controller; ``on_loop`` is
+        called with the controller's grasp loop, if it has one, before it runs."""
         self.hand = RH8D.open(self.sim.control_port)
         self.hand.set_current_limits({name: CURRENT_LIMIT_MA for name in ACTUATORS})
         # The decoder drives the other seven joints; without a goal the wrist rotation's
@@ -222,6 +224,8 @@ class VirtualRig:
             loop.describe_scene(urdf=urdf_path("right").read_text(), truth=self.ground_truth,
                                 object_shape=ObjectShape(self.spec.shape, self.spec.size,
                                                          self.spec.name))
+            if on_loop is not None:
+                on_loop(loop)
         if inline:
             self.sim.answer_with(self.controller.cycle)
         else:

@@ -102,8 +102,8 @@ class RunConfig:
     #: None: ``LOT_KG``, ``LOTS``).
     lot_kg: float | None = None
     lots: int | None = None
-    #: On a real hand: called with the grasp loop once it is built, before it runs (a live
-    #: view adds its listener). A virtual run wraps ``controller`` instead.
+    #: Called with the grasp loop once it is built, before it runs (a live view adds its
+    #: listener); on the virtual hand only a controller that has a grasp loop calls it.
     on_loop: Callable[[GraspLoop], None] | None = None
 
 
@@ -348,7 +348,8 @@ def run_experiment(experiment: Experiment, config: RunConfig = RunConfig()) -> O
         placement = _stage(rig, experiment, grasp_type)
         recorder = Recorder(rig.sim, ACTIVE_FINGERS[GraspType(grasp_type)])
         params = params_for(config.params, rig.decoder, placement.pregrasp_size_m)
-        controller = rig.start(config.controller, params, log, GraspType(grasp_type))
+        controller = rig.start(config.controller, params, log, GraspType(grasp_type),
+                               config.on_loop)
         recorder.mode = lambda: controller.mode
         recorder.grasp_size = _size_reader(controller)
         lot_kg, count = lots_of(experiment, config)

@@ -14,6 +14,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from controller.loop import GraspLoop
 from controller.scene import SCENE_RATE_HZ
 from rh8d.cli_args import integer, positive_seconds, real
 from rh8d.description import MAIN_BOARD_ID, Side
@@ -103,21 +104,16 @@ def run_view(args: argparse.Namespace) -> int:
     return 0
 
 
-def live_factory(factory: Callable[..., Any], args: argparse.Namespace,
-                 views: list[LiveView]) -> Callable[..., Any]:
-    """``factory`` (an experiment's controller factory) whose grasp loop also streams to a
-    live view started for it with the options in ``args``; each view started is appended
-    to ``views`` for the caller to close. It offers no services: a tare in the middle of a
-    grasp would change the run."""
-    def make(hand: Any, sensors: Any, *rest: Any, **kwargs: Any) -> Any:
-        controller = factory(hand, sensors, *rest, **kwargs)
-        loop = getattr(controller, "loop", None)
-        if loop is not None:
-            view = start_live_view(args, "right", None, None)
-            views.append(view)
-            loop.add_scene_listener(view.publish)
-        return controller
-    return make
+def live_loop_hook(args: argparse.Namespace,
+                   views: list[LiveView]) -> Callable[[GraspLoop], None]:
+    """A hook that gives an experiment's grasp loop a live view, started when the loop is
+    built with the options in ``args`` and appended to ``views`` for the caller to close.
+    It offers no services: a tare in the middle of a grasp would change the run."""
+    def attach(loop: GraspLoop) -> None:
+        view = start_live_view(args, "right", None, None)
+        views.append(view)
+        loop.add_scene_listener(view.publish)
+    return attach
 
 
 def add_sim_options(sim: argparse.ArgumentParser) -> None:
