@@ -154,6 +154,8 @@ class ControllerState(NamedTuple):
     gain_boost: float = 1.0  # the margin now, over params.gain (slip raises it, never < 1)
     slip_ref_n: float = 0.0  # the filtered normal force a fall is measured from
     ready_count: int = 0  # frames every active finger has touched with the mean in the band
+    load_hat_n: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the summed load, low-passed
+    carried_ref_n: float = 0.0  # the most the hand has carried along gravity in this grasp
 
     @classmethod
     def initial(
@@ -216,7 +218,8 @@ def _after_request(state: ControllerState, obs: Observation, params: ControllerP
                        support_count=0, carried_count=0)
     if obs.request is Request.GRASP:
         return state._replace(mode=Mode.GRASP, support_count=0, carried_count=0,
-                       grasp_type=grasp_type, gain_boost=1.0, slip_ref_n=0.0, ready_count=0)
+                       grasp_type=grasp_type, gain_boost=1.0, slip_ref_n=0.0, ready_count=0,
+                       carried_ref_n=0.0)
     if obs.request is Request.RELEASE and state.mode is Mode.GRASP:
         return state._replace(mode=Mode.RELEASE, support_count=0)
     return state
@@ -319,25 +322,46 @@ def step(state: ControllerState, obs: Observation,
     f_min, f_max = params.band(ft_hat)
 
     angle = _angle(net, params.gravity_world)
-    strong = load_n >= params.support_min_n
+    load_hat, ref = state.load_hat_n, state.carried_ref_n
+    relative = params.light_load_n is not None or params.support_floor_n is not None
+    if relative:
+        a = params.load_alpha
+        load_hat = (a * net[0] + (1.0 - a) * load_hat[0], a * net[1] + (1.0 - a) * load_hat[1],
+                    a * net[2] + (1.0 - a) * load_hat[2])
+    support_n = params.support_min_n
+    if params.support_floor_n is not None:
+        support_n = min(support_n, max(params.support_floor_n, params.support_ratio * ref))
+    strong = load_n >= support_n
     if mode is _GRASP:
+        carry_angle = params.support_angle_rad if params.carry_angle_rad is None \
+            else params.carry_angle_rad
+        light_carried = False
+        if relative:
+            # The filtered load, along gravity: what the hand carries, however light.
+            carried_n = math.hypot(*load_hat)
+            if carried_n > 0.0 and _angle(load_hat, params.gravity_world) < carry_angle:
+                ref = max(ref, carried_n)
+                light_carried = (params.light_load_n is not None
+                                 and carried_n >= params.light_load_n
+                                 and min(readings[:n]) >= params.contact_n)
         if not armed:
             count = 0
-            carry_angle = params.support_angle_rad if params.carry_angle_rad is None \
-                else params.carry_angle_rad
-            carrying = load_n >= params.carry_min_n and angle < carry_angle
+            carrying = (load_n >= params.carry_min_n and angle < carry_angle) or light_carried
             carried = carried + 1 if carrying else 0
             armed = carried >= params.carry_frames
         elif strong and angle > params.support_angle_rad:
             count += 1
-            if count >= params.support_debounce:
-                mode, count, carried = _RELEASE, 0, 0
+        elif count > 0 and params.support_floor_n is not None \
+                and max(readings[:n]) < params.contact_n:
+            count += 1  # pushed out of the grasp by the support: no finger touches any more
         else:
             count = 0
+        if count >= params.support_debounce:
+            mode, count, carried = _RELEASE, 0, 0
 
     if params.extended:
         return _extended(state, obs, params, readings[:n], fn_hat, ft_hat, net, angle,
-                         mode, count, carried, armed)
+                         mode, count, carried, armed, load_hat, ref)
 
     change = 0.0
     if mode is _GRASP:
@@ -357,8 +381,8 @@ def step(state: ControllerState, obs: Observation,
 
 def _extended(state: ControllerState, obs: Observation, params: ControllerParams,
               normals: list[float], fn_hat: float, ft_hat: float, net: Vector, angle: float,
-              mode: Mode, count: int, carried: int,
-              armed: bool) -> tuple[ControllerState, Command]:
+              mode: Mode, count: int, carried: int, armed: bool,
+              load_hat: Vector, carried_ref: float) -> tuple[ControllerState, Command]:
     """The law with the extensions of :class:`ControllerParams` on (docs/CONTROL_LAW.md).
 
     ``normals`` are the active fingers' raw normal forces; the rest is what :func:`step`
@@ -387,9 +411,11 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
         # Only once carried: closing on an object on the table, the load's rises are the
         # fingers' own pushes, and answering them early makes the grasp limit-cycle.
         floor_load += params.load_rate_s * (ft_hat - state.tangential_hat_n) / dt
-    f_min = params.gain * boost * floor_load + params.force_offset_n
-    f_max = f_min + params.band_n + params.band_ratio * f_min
     cap = params.max_normal_n
+    offset = params.force_offset_n if cap is None \
+        else min(params.force_offset_n, params.offset_cap_ratio * cap)
+    f_min = params.gain * boost * floor_load + offset
+    f_max = f_min + params.band_n + params.band_ratio * f_min
     if cap is not None:
         # The band is on the mean, the cap on the hardest-pressing finger: on the mean, the
         # cap is where that finger reaches it at the fingers' present shares of the squeeze.
@@ -433,6 +459,10 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
         ready = ready + 1 if in_band else 0
     elif mode is _RELEASE:
         change = params.k_release_m_per_n * max(fn_hat, 0.0)
+        if params.release_min_step_m is not None:
+            # Once the squeeze is gone nothing opens the hand in proportion to it, and a light
+            # object would stay among the fingers as the arm backs away.
+            change = max(change, params.release_min_step_m)
         ready = 0
     size = state.grasp_size_m + min(max(change, -closing_limit), params.max_step_m)
     low, high = params.size_range_m
@@ -441,6 +471,6 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
         mode = _OPEN
 
     new = ControllerState(mode, state.grasp_type, size, fn_hat, ft_hat, count, carried,
-                          boost, ref, ready)
+                          boost, ref, ready, load_hat, carried_ref)
     return new, Command(size, state.grasp_type, mode, None, fn_hat, ft_hat, f_min, f_max,
                         net, angle, count, armed and mode is _GRASP)

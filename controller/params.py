@@ -2,9 +2,11 @@
 
 Every number the grasp law uses, with its unit, its default and its valid range.
 
-Defaults are the paper's values where it gives them (G = 2.0, f_offset = 50 mN, a_t = 0.7,
-a_n = 0.5; the paper, Sec. IV-B); the rest were tuned on the virtual hand so that the
-paper's five experiments pass. K, which the paper gives without a unit, is metres of grasp
+Defaults are the paper's values where it gives them (G = 2.0, a_t = 0.7, a_n = 0.5; the
+paper, Sec. IV-B) but one: f_offset is 0.3 N, not the paper's 50 mN, because a grip that
+light cannot catch a load that lands at once (a handful of coins) before the object falls;
+``ControllerParams.paper()`` keeps 50 mN. The rest were tuned on the virtual hand over the
+sweep of the catalog's objects. K, which the paper gives without a unit, is metres of grasp
 size per newton of force error per control step (one sensor frame), and must stay below
 about 1 / contact stiffness or the grasp oscillates; the deadband widens with the load,
 ``w = band_n + band_ratio * f_min``, because a fixed width suits one weight only. The
@@ -37,7 +39,9 @@ class ControllerParams(BaseModel):
         default=2.0, ge=0.0,
         description="G: desired normal force per newton of tangential force, dimensionless")
     force_offset_n: float = Field(
-        default=0.05, ge=0.0, description="f_offset: least normal force per finger, N")
+        default=0.3, ge=0.0,
+        description="f_offset: least normal force per finger, N (the paper: 0.05; see "
+        "offset_cap_ratio for fragile objects)")
     band_n: float = Field(
         default=0.05, ge=0.0, description="fixed part of the deadband's width above f_min, N")
     band_ratio: float = Field(
@@ -152,6 +156,36 @@ class ControllerParams(BaseModel):
         default=0.05, ge=0.0,
         description="the band's floor also counts this many seconds of the tangential "
         "load's present rise, s (0: off): a sudden load is answered before it is filtered")
+    light_load_n: float | None = Field(
+        default=0.005, gt=0.0,
+        description="the low-passed net pad load along gravity (within carry_angle_rad) that "
+        "also counts as carrying the object while every active finger touches it, N (None: "
+        "only carry_min_n, the law as before): a 1 g object's 10 mN is within the raw "
+        "readings' noise, not within their low-pass's")
+    load_alpha: float = Field(
+        default=0.1, gt=0.0, le=1.0,
+        description="low-pass weight of a new net pad load in the carried-load estimate "
+        "(light_load_n, support_ratio), dimensionless")
+    support_floor_n: float | None = Field(
+        default=0.03, gt=0.0,
+        description="with support_ratio, the support push the release needs is support_ratio "
+        "times the most the hand has carried, at least this and at most support_min_n, N; a "
+        "support that pushes the object out of the grasp (no active finger touching after "
+        "a push) counts towards the release too (None: support_min_n always, the law as "
+        "before): a light object slides up through the grasp before it pushes 0.3 N")
+    support_ratio: float = Field(
+        default=0.25, gt=0.0,
+        description="the support push a release needs, as a part of the carried load "
+        "(see support_floor_n), dimensionless")
+    release_min_step_m: float | None = Field(
+        default=0.0005, gt=0.0,
+        description="in RELEASE the grasp opens at least this much per control step, m "
+        "(None: only in proportion to the squeeze, the paper's law, which stops opening "
+        "once the squeeze is gone)")
+    offset_cap_ratio: float = Field(
+        default=0.5, gt=0.0, le=1.0,
+        description="with max_normal_n set, f_offset is at most this part of it, "
+        "dimensionless: a fragile object's grip keeps the rest of its budget for the load")
     ready_frames: int = Field(
         default=10, ge=1,
         description="consecutive frames every active finger must touch with the mean in "
@@ -171,7 +205,9 @@ class ControllerParams(BaseModel):
                 or self.approach_step_m is not None
                 or self.contact_step_m is not None or self.max_force_rate_n_per_s is not None
                 or self.max_normal_n is not None or self.slip_gain_max is not None
-                or self.load_rate_s > 0.0 or self.carry_angle_rad is not None)
+                or self.load_rate_s > 0.0 or self.carry_angle_rad is not None
+                or self.light_load_n is not None or self.support_floor_n is not None
+                or self.release_min_step_m is not None)
 
     @model_validator(mode="after")
     def _check_relations(self) -> ControllerParams:
@@ -223,4 +259,6 @@ EXTENSIONS_OFF: dict[str, object] = {
     "close_until_all_touch": False, "hold_on_outside_push": False, "carry_angle_rad": None,
     "approach_step_m": None, "contact_step_m": None, "max_force_rate_n_per_s": None,
     "max_normal_n": None, "slip_gain_max": None, "load_rate_s": 0.0,
+    "light_load_n": None, "support_floor_n": None, "release_min_step_m": None,
+    "force_offset_n": 0.05,
 }

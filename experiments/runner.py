@@ -61,6 +61,9 @@ LIFT_S = 8.0
 AFTER_LIFT_S = 1.0
 #: Lowering speed while feeling for the support, m/s.
 LOWER_SPEED_M_S = 0.03
+#: Height over the expected touch at which the lowering slows, m, and the speed then, m/s.
+TOUCH_SLOWDOWN_M = 0.01
+TOUCH_SPEED_M_S = 0.01
 #: How far past the first touch the arm may lower an object whose support is not felt, m:
 #: then it stops (further, the hand would be pressed into the table until a servo trips).
 LOWER_PAST_M = 0.02
@@ -187,17 +190,30 @@ class Run:
         """Lower until the controller feels the support (a baseline: until it touches), let go."""
         ctl, rec = self.controller, self.recorder
         self._phase("lower")
-        depth = self.rig.sim.support_gap() + LOWER_PAST_M
+        felt = (lambda: ctl.mode is not Mode.GRASP) if ctl.detects_support() \
+            else rec.touching_support
+        self._lower_until(felt)
         if ctl.detects_support():
-            self.rig.arm.lower_until(lambda: ctl.mode is not Mode.GRASP, LOWER_SPEED_M_S, depth)
-            self.rig.wait_arm()
             self.details["support_felt"] = float(self.rig.arm.stopped_by_predicate)
         else:
-            self.rig.arm.lower_until(rec.touching_support, LOWER_SPEED_M_S, depth)
-            self.rig.wait_arm()
             self.rig.wait_sim(0.2)
             ctl.release()
         self._let_go()
+
+    def _lower_until(self, felt: Callable[[], bool]) -> None:
+        """Down to ``TOUCH_SLOWDOWN_M`` over where the support should be at
+        ``LOWER_SPEED_M_S``, then on at ``TOUCH_SPEED_M_S`` until ``felt()`` or
+        ``LOWER_PAST_M`` past it: a guarded move, as an arm sets down where it knows the
+        table to be, so that the push grows slowly while the controller feels for it."""
+        arm, gap = self.rig.arm, self.rig.sim.support_gap()
+        fast = gap - TOUCH_SLOWDOWN_M
+        if fast > 0.0:
+            arm.lower_until(felt, LOWER_SPEED_M_S, fast)
+            self.rig.wait_arm()
+            if arm.stopped_by_predicate:
+                return
+        arm.lower_until(felt, TOUCH_SPEED_M_S, min(gap, TOUCH_SLOWDOWN_M) + LOWER_PAST_M)
+        self.rig.wait_arm()
 
     def handover(self, lift_m: float = 0.006) -> None:
         """The person takes the object from below, pushing it up; the hand must let go."""

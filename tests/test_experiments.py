@@ -116,25 +116,25 @@ def test_add_weight_tightens_after_each_step_of_coins_without_crushing_the_cup(
     assert outcome.mass_kg == pytest.approx(0.010)
 
 
-#: A grip ready for a sudden load (``force_offset_n``, N per finger): the law's answer to a
-#: lot landing at once comes too late for a grip that cannot carry it (docs/CONTROL_LAW.md).
-READY_GRIP = ControllerParams(force_offset_n=0.3)
+#: The paper's least grip (``force_offset_n`` 50 mN per finger), with the other defaults.
+PAPER_GRIP = ControllerParams(force_offset_n=0.05)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("lot_g", "params"), [
-    (10, ControllerParams()), (40, ControllerParams()),  # 20 g: the default run above
-    # The empty cup's grip (0.62 N over three pads) carries 0.25 N at friction 0.4: a 60 g
-    # lot (0.69 N with the cup) landing at once pulls it out in three frames, before the
-    # fingers can close the 2 mm they would need. Strict: reports a fix.
-    pytest.param(60, ControllerParams(),
+    (10, ControllerParams()), (40, ControllerParams()), (60, ControllerParams()),
+    # 20 g: the default run above. With the paper's 50 mN the empty cup's grip (0.62 N over
+    # three pads) carries 0.25 N at friction 0.4: a 60 g lot (0.69 N with the cup) landing
+    # at once pulls it out in three frames, before the fingers can close the 2 mm they
+    # would need; hence the default's 0.3 N. Strict: reports a fix.
+    pytest.param(60, PAPER_GRIP,
                  marks=pytest.mark.xfail(strict=True, reason="60 g at once drops the cup")),
-    (60, READY_GRIP),
 ])
 def test_the_cup_is_held_and_answered_for_lighter_and_heavier_lots(
         tmp_path: Path, lot_g: int, params: ControllerParams) -> None:
     """Three lots: each answered by a tightening while the cup is held, never dropped, the
-    fingertips under the cup's crush limit; 60 g needs a grip that is ready for it."""
+    fingertips under the cup's crush limit; 60 g needs a grip that is ready for it (the
+    default f_offset, not the paper's)."""
     outcome = run_experiment(EXPERIMENTS["add_weight"],
                              RunConfig(out_dir=tmp_path, lot_kg=lot_g / 1000, lots=3,
                                        params=params, plot=False, log=False))
@@ -314,3 +314,21 @@ def test_held_is_the_acceptance_but_slip_and_success_adds_the_slip_limit() -> No
                    replace(good, early_release=True), replace(good, released=False),
                    replace(good, lifted=False), replace(good, error="LoopStopped: overload")):
         assert not failed.held and not failed.success
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "grasp", "friction", "seed"), [
+    ("cotton_ball", "pinch", 0.6, 3),  # 1 g: its weight is twice the pads' summed noise
+    ("marker", "pinch", 0.45, 4),  # 15 g: slides up the pinch before it pushes 0.3 N
+])
+def test_a_light_object_is_set_down_by_feel_and_let_go(
+        tmp_path: Path, name: str, grasp: str, friction: float, seed: int) -> None:
+    """Support detection scaled to what the hand carries: the arm stops lowering when the
+    table takes the object, the hand opens, and the fingers leave it uncrushed."""
+    outcome = run_experiment(EXPERIMENTS["pick_and_place"], RunConfig(
+        out_dir=tmp_path, object=name, grasp_type=grasp, friction=friction, seed=seed,
+        plot=False, log=False))
+    _held_and_let_go_at_the_support(outcome)
+    assert outcome.details["support_felt"] == 1.0
+    assert outcome.release_delay_s < 0.5
+    assert outcome.peak_normal_n < objects.get(name).crush_limit_n

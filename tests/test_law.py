@@ -468,9 +468,11 @@ def test_carrying_arms_support_detection_after_carry_frames(
 ) -> None:
     """A few drawn loads, cycled over the carry and the debounce (25 draws each would make
     hypothesis reject most examples in the pose strategy's filter)."""
-    # Room to open: a release that reaches the largest size in its first steps ends OPEN.
+    # Room to open: a release that reaches the largest size in its first steps ends OPEN,
+    # and a squeeze above the band opens the grasp by up to max_step a frame while carried.
+    room = 0.01 + PARAMS.carry_frames * PARAMS.max_step_m
     state = state._replace(carried_count=0, support_count=0,
-                           grasp_size_m=min(state.grasp_size_m, HIGH - 0.01))
+                           grasp_size_m=min(state.grasp_size_m, HIGH - room))
     armed = []
     for i in range(PARAMS.carry_frames):
         state, cmd = step(state, pulls[i % len(pulls)], PARAMS)

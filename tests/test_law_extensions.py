@@ -269,3 +269,132 @@ def test_a_support_push_or_a_pad_pushed_from_outside_never_closes_the_grasp() ->
     assert new.grasp_size_m >= 0.06
     closes, _ = step(state, backwards, PARAMS)
     assert closes.grasp_size_m < 0.06  # the paper's law squeezes for it
+
+
+FACING = np.stack([np.diag([-1.0, -1.0, 1.0])] + [np.eye(3)] * 4)  # the thumb opposes
+
+
+def _pinch(lift_n: float, squeeze_n: float = 0.08, rng: np.random.Generator | None = None,
+           noise_n: float = 0.0) -> Observation:
+    """Thumb and index squeezing ``squeeze_n`` each and carrying ``lift_n`` together (a
+    negative ``lift_n`` is a support pushing up), each reading with Gaussian noise."""
+    normal = np.array([squeeze_n, squeeze_n, 0.0, 0.0, 0.0])
+    tangential = np.zeros((5, 3))
+    tangential[:2, 2] = -lift_n / 2
+    if rng is not None:
+        normal[:2] += rng.normal(0.0, noise_n, 2)
+        tangential[:2, 1:] += rng.normal(0.0, noise_n, (2, 2))
+    return Observation(normal, tangential, FACING, UP, 0.02)
+
+
+RELATIVE = PARAMS.model_copy(update={"light_load_n": 0.005, "support_floor_n": 0.03})
+
+
+def test_a_1_g_object_in_the_sensors_noise_is_carried_and_a_light_touch_sets_it_down() -> None:
+    """1 g (9.8 mN) under 5 mN of noise on every axis of both pads: the raw load never
+    passes carry_min_n for long, its low-pass does; 3000 frames (a minute) carried in the
+    noise never release it; a 60 mN push from the table does, within the debounce."""
+    rng = np.random.default_rng(7)
+    for params, carried in ((RELATIVE, True), (PARAMS, False)):
+        state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.04)
+        armed = []
+        for _ in range(3000):
+            state, cmd = step(state, _pinch(0.0098, rng=rng, noise_n=0.005), params)
+            armed.append(cmd.support_armed)
+            assert cmd.mode is Mode.GRASP
+        assert armed[-1] is carried and any(armed) is carried
+        frames = 0
+        while cmd.mode is Mode.GRASP and frames < 12:
+            state, cmd = step(state, _pinch(-0.06, rng=rng, noise_n=0.005), params)
+            frames += 1
+        assert (cmd.mode is Mode.RELEASE) is carried
+        if carried:
+            assert frames <= params.support_debounce + 1
+
+
+def test_a_support_that_pushes_the_object_out_of_the_grasp_releases_it() -> None:
+    """A push, then no finger touching: the object is on the support (or gone); counted
+    towards the release, where the paper's law starts the count again and closes."""
+    for params, released in ((RELATIVE, True), (PARAMS, False)):
+        state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.04, carried_count=99)
+        state, cmd = step(state, _pinch(-0.4), params)
+        assert cmd.support_count == 1
+        for _ in range(params.support_debounce):
+            state, cmd = step(state, _pinch(0.0, squeeze_n=0.0), params)
+        assert (cmd.mode is Mode.RELEASE) is released
+
+
+@settings(deadline=None, max_examples=150)
+@given(grasp_types, sequences, st.floats(0.005, 0.3), st.floats(0.05, 2.0))
+def test_the_relative_support_test_releases_no_later_than_the_absolute_one(
+    grasp_type: GraspType, obs: list[Observation], floor_n: float, ratio: float
+) -> None:
+    """The push it needs lies between the floor and support_min_n, and the other frames
+    run the law unchanged: on any sequence, a carried object is released at the same frame
+    as with support_min_n alone or earlier, with the same grasp sizes until then."""
+    relative = PARAMS.model_copy(update={"support_floor_n": floor_n, "support_ratio": ratio})
+    start = ControllerState(Mode.GRASP, grasp_type, HIGH - 0.05, carried_count=99)
+    plain, rel = _run(PARAMS, start, obs), _run(relative, start, obs)
+
+    def first_release(run: list[tuple[ControllerState, ControllerState, Command]]) -> int:
+        return next((i for i, (_, _, c) in enumerate(run) if c.mode is not Mode.GRASP),
+                    len(run))
+
+    end = first_release(rel)
+    assert end <= first_release(plain)
+    assert [c.grasp_size_m for _, _, c in rel[:end]] == \
+        [c.grasp_size_m for _, _, c in plain[:end]]
+
+
+@settings(deadline=None, max_examples=150)
+@given(st.lists(st.tuples(st.floats(0.0, 0.0299), st.floats(0.06, 3.0)), min_size=1,
+                max_size=40))
+def test_a_push_under_the_floor_never_releases(pushes: list[tuple[float, float]]) -> None:
+    """With nothing carried yet to scale it, the floor is the least push that counts."""
+    state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.04, carried_count=99)
+    for push_n, squeeze_n in pushes:
+        state, cmd = step(state, _pinch(-push_n, squeeze_n), RELATIVE)
+        assert cmd.mode is Mode.GRASP
+
+
+@settings(deadline=None, max_examples=150)
+@given(grasp_types, sequences, st.floats(0.0001, 0.003))
+def test_a_release_opens_at_least_the_least_step_every_frame(
+    grasp_type: GraspType, obs: list[Observation], least_m: float
+) -> None:
+    params = PARAMS.model_copy(update={"release_min_step_m": least_m})
+    state = ControllerState(Mode.RELEASE, grasp_type, LOW)
+    for before, after, cmd in _run(params, state, obs):
+        if before.mode is Mode.RELEASE and cmd.hold is None:
+            opened = after.grasp_size_m - before.grasp_size_m
+            assert opened >= min(least_m, params.max_step_m, HIGH - before.grasp_size_m) \
+                - 1e-15
+
+
+def test_a_light_load_arms_only_while_every_active_finger_touches() -> None:
+    """A few mN along gravity while the fingers barely touch (under contact_n) is a drift
+    of the sensors, not an object carried."""
+    state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.04)
+    off = _pinch(0.0098, squeeze_n=0.9 * RELATIVE.contact_n)
+    for _ in range(200):
+        state, cmd = step(state, off, RELATIVE)
+        assert not cmd.support_armed
+    for _ in range(200):
+        state, cmd = step(state, _pinch(0.0098), RELATIVE)
+    assert cmd.support_armed
+
+
+@settings(deadline=None, max_examples=150)
+@given(st.floats(0.0, 2.0), st.floats(0.05, 10.0), st.floats(0.05, 1.0), st.floats(0.0, 1.0))
+def test_a_fragile_objects_offset_keeps_part_of_its_budget_for_the_load(
+    offset_n: float, cap_n: float, ratio: float, squeeze_n: float
+) -> None:
+    """With no load, the band's floor is f_offset, at most offset_cap_ratio of the cap."""
+    params = PARAMS.model_copy(update={"force_offset_n": offset_n, "max_normal_n": cap_n,
+                                       "offset_cap_ratio": ratio})
+    state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.04)
+    _, cmd = step(state, _pinch(0.0, squeeze_n), params)
+    assert cmd.f_min_n <= min(offset_n, ratio * cap_n) + 1e-12
+    _, free = step(state, _pinch(0.0, squeeze_n),
+                   params.model_copy(update={"max_normal_n": None}))
+    assert free.f_min_n == offset_n

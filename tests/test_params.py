@@ -15,11 +15,15 @@ from controller import ControllerParams, ParamsError
 from controller.params import DEFAULT_SIZE_LIMITS_M
 
 
-def test_defaults_are_the_papers_values() -> None:
+def test_defaults_are_the_papers_values_but_the_offset() -> None:
     p = ControllerParams()
-    assert (p.gain, p.force_offset_n, p.alpha_tangential, p.alpha_normal) == (2.0, 0.05, 0.7, 0.5)
+    assert (p.gain, p.force_offset_n, p.alpha_tangential, p.alpha_normal) == (2.0, 0.3, 0.7, 0.5)
     assert p.support_angle_rad == pytest.approx(math.pi / 2)
     assert p.size_range_m == DEFAULT_SIZE_LIMITS_M == (0.02, 0.13)
+    paper = ControllerParams.paper()
+    assert (paper.gain, paper.force_offset_n, paper.alpha_tangential,
+            paper.alpha_normal) == (2.0, 0.05, 0.7, 0.5)
+    assert not paper.extended
 
 
 @settings(deadline=None)
@@ -55,10 +59,10 @@ def test_the_default_band_is_narrow_for_the_empty_cup_and_wide_for_the_bottle() 
     carried by three fingers."""
     p = ControllerParams()
     width = {kg: p.band(kg * 9.81 / 3)[1] - p.band(kg * 9.81 / 3)[0] for kg in (0.010, 0.380)}
-    assert width[0.010] < 0.13  # less than one 20 g lot raises f_min
+    assert width[0.010] < 0.25  # less than one 40 g lot raises f_min (0.26 N)
     assert width[0.380] > 1.0
     # A fixed width (the paper's form) with band_ratio 0; 1.0 N was this SDK's earlier default.
-    assert ControllerParams(band_n=1.0, band_ratio=0.0).band(1.0) == pytest.approx((2.05, 3.05))
+    assert ControllerParams(band_n=1.0, band_ratio=0.0).band(1.0) == pytest.approx((2.3, 3.3))
 
 
 def test_save_and_load_a_file(tmp_path: Path) -> None:
@@ -114,11 +118,12 @@ def test_decoder_range_fills_only_unset_limits() -> None:
 
 def test_every_default_is_pinned_as_a_literal() -> None:
     """The paper, Sec. IV-B (Parameter tuning), gives G = 2.0, f_offset = 50 mN (its sign
-    convention writes -50 mN), alpha_t = 0.7 and alpha_n = 0.5; the other values are this
-    SDK's documented tuning (controller.params). Written out, not read from the class."""
+    convention writes -50 mN; the default is 0.3 N, ``paper()`` keeps 50 mN), alpha_t = 0.7
+    and alpha_n = 0.5; the other values are this SDK's documented tuning
+    (controller.params). Written out, not read from the class."""
     assert ControllerParams().model_dump() == {
         "gain": 2.0,
-        "force_offset_n": 0.05,
+        "force_offset_n": 0.3,
         "band_n": 0.05,
         "band_ratio": 0.5,
         "k_grasp_m_per_n": 0.002,
@@ -150,15 +155,21 @@ def test_every_default_is_pinned_as_a_literal() -> None:
         "slip_gain_step": 0.25,
         "slip_safety": 1.3,
         "load_rate_s": 0.05,
+        "light_load_n": 0.005,
+        "load_alpha": 0.1,
+        "support_floor_n": 0.03,
+        "support_ratio": 0.25,
+        "release_min_step_m": 0.0005,
+        "offset_cap_ratio": 0.5,
         "ready_frames": 10,
     }
 
 
 def test_the_default_band_in_numbers() -> None:
-    """f_min = 2.0 * 1.5 + 0.05 = 3.05 N; width 0.05 + 0.5 * 3.05 = 1.575 N."""
+    """f_min = 2.0 * 1.5 + 0.3 = 3.3 N; width 0.05 + 0.5 * 3.3 = 1.7 N."""
     f_min, f_max = ControllerParams().band(1.5)
-    assert f_min == pytest.approx(3.05)
-    assert f_max == pytest.approx(4.625)
+    assert f_min == pytest.approx(3.3)
+    assert f_max == pytest.approx(5.0)
 
 
 @pytest.mark.parametrize(
