@@ -43,7 +43,22 @@ both reach it at the same size (a tall thin object that one pad touches first ti
 Their pads meet it with their rims, on opposite sides, so that the contact normals are
 opposed; laid flat against it they would form a V (their normals are 50-65 degrees from
 opposed) that squeezes the cylinder out unless the friction coefficient exceeds the
-tangent of half that angle, about 0.6.
+tangent of half that angle, about 0.6. A pair is then moved across the grasp axis until
+the two places where the fingers first touch lie on opposite sides of the object's axis
+(their contact normals, found as the directions in which moving the hand clears each
+finger fastest, opposed): two pads on a round object push along one line through its
+axis, and any angle between their normals squeezes it sideways, out of the grasp, once
+the tangent of half that angle nears the friction coefficient.
+
+The lateral tripod's thumb closes on the side of the index: the thumb-index line runs
+35-50 degrees off the fingers' direction over the sizes it grasps. A pair from above
+(palm facing down) is therefore turned about the palm's normal until that line runs
+along the grasp axis. The middle curls deeper than the index, in towards the thumb and
+the palm: on an object deeper across the grasp axis than the middle's offset from the
+thumb-index line (about 30 mm), the middle lands inside it, with either rotation, at the
+widths where the index reaches it (the 35 mm wide, 90 mm long box). Where neither rotation
+clears the object, the lateral tripod is held as a pair from above, turned so: the
+middle then sits over the pair, by the top.
 """
 
 from __future__ import annotations
@@ -93,6 +108,13 @@ SPHERE_THUMB_GAP_M = 0.002
 THIN_RADIUS_M = 0.015
 #: Least clearance of every finger of the open hand off the object, m.
 OPEN_CLEARANCE_M = 0.0
+#: Most times a pair is moved across the grasp axis to oppose its contact normals.
+OPPOSE_ITERATIONS = 8
+#: Largest sideways component of the sum of a pair's contact normals (unit vectors) that
+#: counts as opposed (about 1 degree each).
+OPPOSED_TOLERANCE = 0.02
+#: Step of the finite differences that find a contact normal, m.
+NORMAL_STEP_M = 1e-4
 #: World-from-base rotations to try per grasp type, in order of preference.
 GRASP_ROTATIONS: dict[str, tuple[FloatArray, ...]] = {
     "tripod": (SIDE_GRASP, TOP_GRASP),
@@ -136,17 +158,42 @@ def place(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str,
     """The grasp of ``world``'s object where it stands, ``below_top_m`` under its top (a
     sphere's: at least down to its equator): the first of the grasp type's rotations whose
     open hand clears the object, that keeps ring and little clear of it and every finger
-    clear of the table."""
+    clear of the table; where none does, a lateral tripod held between thumb and index
+    from above if that clears, else the last rotation."""
     if grasp_type not in GRASP_ROTATIONS:
         raise ValueError(f"unknown grasp type {grasp_type!r}; expected one of "
                          f"{sorted(GRASP_ROTATIONS)}")
-    *preferred, last = GRASP_ROTATIONS[grasp_type]
-    for rotation in preferred:
+    rotations = GRASP_ROTATIONS[grasp_type]
+    for rotation in rotations:
         placement, open_hand, contact = _place(world, decoder, grasp_type, below_top_m,
                                                rotation)
         if _clear(world, placement, open_hand, contact):
             return placement
-    return _place(world, decoder, grasp_type, below_top_m, last)[0]
+    if grasp_type == "lateral_tripod":  # the middle curls into the object: a pair
+        placement, open_hand, contact = _place_at(world, decoder, grasp_type, below_top_m,
+                                                  TOP_GRASP, pair=True)
+        if _clear(world, placement, open_hand, contact):
+            return placement
+    return _place(world, decoder, grasp_type, below_top_m, rotations[-1])[0]
+
+
+def turned_to_grasp_axis(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str,
+                         rotation: FloatArray) -> FloatArray:
+    """``rotation`` turned about the palm's normal so that the thumb-index line at the
+    posture for the object's width, seen along the normal, runs along world +x (the grasp
+    axis, from thumb to index)."""
+    size = 2 * float(half_extents(world)[0]) + 0.004
+    pads, _ = world.pad_frames_at(posture(decoder, grasp_type, size))
+    normal = rotation[:, 1]
+    line = rotation @ (pads[1] - pads[0])
+    line = line - (line @ normal) * normal
+    axis = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
+    angle = float(np.arctan2(np.cross(line, axis) @ normal, line @ axis))
+    k = np.array([[0.0, -normal[2], normal[1]], [normal[2], 0.0, -normal[0]],
+                  [-normal[1], normal[0], 0.0]])
+    turn = np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+    out: FloatArray = turn @ rotation
+    return out
 
 
 def _clear(world: PhysicsWorld, placement: GraspPlacement, open_hand: FloatArray,
@@ -213,15 +260,19 @@ def _pad_meets_first(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: s
 
 
 def _place_at(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str, below_top_m: float,
-              rotation: FloatArray) -> tuple[GraspPlacement, FloatArray, FloatArray]:
+              rotation: FloatArray, pair: bool = False,
+              ) -> tuple[GraspPlacement, FloatArray, FloatArray]:
     """The placement with one hand rotation at one depth, and the open and the width's
-    postures."""
+    postures; ``pair``: held between thumb and index alone, whatever the object."""
     spec = world.spec
     sphere = spec.shape == "sphere"
     thin = spec.shape == "cylinder" and spec.size[0] <= THIN_RADIUS_M
     # Only the thumb and index meet the object: their centroid goes on its axis.
-    pair = (grasp_type == "pinch" and (sphere or thin)) or (
+    pair = pair or (grasp_type == "pinch" and (sphere or thin)) or (
         grasp_type == "lateral_tripod" and thin)
+    if pair and grasp_type == "lateral_tripod" and abs(rotation[2, 1]) > 0.999:
+        # From above (palm normal vertical): the turn keeps the hand over the table.
+        rotation = turned_to_grasp_axis(world, decoder, grasp_type, rotation)
     if sphere:
         below_top_m = max(below_top_m, spec.size[0])
     obj = world.object_pose().pos
@@ -238,16 +289,47 @@ def _place_at(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str, bel
     quat = quat_from_matrix(rotation)
     open_hand = posture(decoder, grasp_type, pregrasp)
     if pair:  # the thumb and index reach it together: both just touch at one size
-        size = 2 * half_x + 0.004
-        for _ in range(4):
-            thumb, index = (world.finger_clearance(posture(decoder, grasp_type, size), flange,
-                                                   quat, finger)
-                            for finger in ("thumb", "index"))
-            flange[0] += (thumb - index) / 2
-            size = min(max(size - (thumb + index), low), high)  # closing shortens both
+        size = _reach_together(world, decoder, grasp_type, flange, quat, 2 * half_x + 0.004, 4)
+        for _ in range(OPPOSE_ITERATIONS):  # ... on opposite sides of its axis
+            at = posture(decoder, grasp_type, size)
+            across = sum(_touch_normal(world, at, flange, quat, finger)[1]
+                         for finger in ("thumb", "index"))
+            if abs(across) < OPPOSED_TOLERANCE:
+                break
+            flange[1] -= half_x * across / 2  # the touches' midpoint off the axis
+            size = _reach_together(world, decoder, grasp_type, flange, quat, size, 2)
     elif grasp_type != "pinch":  # the pinch is already clear of it
         at, gap = (contact, SPHERE_THUMB_GAP_M) if sphere else (open_hand, THUMB_GAP_M)
         for _ in range(3):
             flange[0] += world.finger_clearance(at, flange, quat, "thumb") - gap
     approach: FloatArray = flange + APPROACH_M * rotation[:, 1]  # base +y: away from the palm
     return GraspPlacement(flange, quat, pregrasp, approach), open_hand, contact
+
+
+def _reach_together(world: PhysicsWorld, decoder: PostureDecoder, grasp_type: str,
+                    flange: FloatArray, quat: FloatArray, size: float, steps: int) -> float:
+    """Move ``flange`` (in place) along world x until thumb and index reach the object at
+    one grasp size, ``steps`` Newton steps from ``size``; that size, m."""
+    low, high = decoder.size_range
+    for _ in range(steps):
+        thumb, index = (world.finger_clearance(posture(decoder, grasp_type, size), flange,
+                                               quat, finger)
+                        for finger in ("thumb", "index"))
+        flange[0] += (thumb - index) / 2
+        size = min(max(size - (thumb + index), low), high)  # closing shortens both
+    return size
+
+
+def _touch_normal(world: PhysicsWorld, q8: FloatArray, flange: FloatArray, quat: FloatArray,
+                  finger: str) -> FloatArray:
+    """The horizontal direction in which moving the hand takes ``finger`` off the object
+    fastest (where it touches: the contact normal, object to finger), unit (central
+    differences of the clearance)."""
+    grad = np.zeros(3)
+    for k in (0, 1):
+        shift = np.zeros(3)
+        shift[k] = NORMAL_STEP_M
+        grad[k] = (world.finger_clearance(q8, flange + shift, quat, finger)
+                   - world.finger_clearance(q8, flange - shift, quat, finger)) / (2 * NORMAL_STEP_M)
+    out: FloatArray = grad / (float(np.linalg.norm(grad)) or 1.0)
+    return out

@@ -116,10 +116,13 @@ def test_a_pinched_sphere_or_thin_cylinder_meets_thumb_and_index_together(
 
 def test_a_thin_cylinders_lateral_tripod_is_from_above_as_its_open_middle_would_reach_in(
         ) -> None:
-    # From the side (the rotation a lateral tripod prefers) the open middle is in the marker.
+    # From the side (the rotation a lateral tripod prefers) the open middle is in the marker;
+    # from above, the palm faces down (the hand turned about the vertical, see
+    # test_placement_pairs).
     world = World("marker")
     placement = place(world, _decoder(), "lateral_tripod")
-    np.testing.assert_allclose(matrix_from_quat(placement.flange_quat), TOP_GRASP, atol=1e-12)
+    np.testing.assert_allclose(matrix_from_quat(placement.flange_quat)[:, 1],
+                               TOP_GRASP[:, 1], atol=1e-12)
     open_hand = posture(_decoder(), "lateral_tripod", placement.pregrasp_size_m)
     for finger in FINGERS:
         assert world.finger_clearance(open_hand, placement.flange_pos, placement.flange_quat,
