@@ -50,15 +50,16 @@ finger fastest, opposed): two pads on a round object push along one line through
 axis, and any angle between their normals squeezes it sideways, out of the grasp, once
 the tangent of half that angle nears the friction coefficient.
 
-The lateral tripod's thumb closes on the side of the index: the thumb-index line runs
-35-50 degrees off the fingers' direction over the sizes it grasps. A pair from above
-(palm facing down) is therefore turned about the palm's normal until that line runs
-along the grasp axis. The middle curls deeper than the index, in towards the thumb and
-the palm: on an object deeper across the grasp axis than the middle's offset from the
-thumb-index line (about 30 mm), the middle lands inside it, with either rotation, at the
-widths where the index reaches it (the 35 mm wide, 90 mm long box). Where neither rotation
-clears the object, the lateral tripod is held as a pair from above, turned so: the
-middle then sits over the pair, by the top.
+The lateral tripod's thumb closes on the side of the index: its thumb-index line runs
+35-50 degrees off the fingers' direction over the sizes it grasps. A lateral tripod held
+as a pair from above (palm facing down) is therefore turned about the palm's normal until
+that line runs along the grasp axis (the pair is moved along that axis). Its middle curls
+deeper than the index, in towards the thumb and the palm: on an object that reaches
+further across the grasp axis than the middle's offset from the thumb-index line (about
+30 mm), the middle lands inside it at the widths where the index reaches it, and the open
+middle is already in it with either rotation (the 35 mm wide, 90 mm long box). Where
+neither rotation clears the object, the lateral tripod is held as a pair from above,
+turned so: the middle then sits over the pair, by the object's top.
 """
 
 from __future__ import annotations
