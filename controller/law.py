@@ -351,9 +351,8 @@ def step(state: ControllerState, obs: Observation,
             armed = carried >= params.carry_frames
         elif strong and angle > params.support_angle_rad:
             count += 1
-        elif count > 0 and params.support_floor_n is not None \
-                and max(readings[:n]) < params.contact_n:
-            count += 1  # pushed out of the grasp by the support: no finger touches any more
+        elif params.support_floor_n is not None and max(readings[:n]) < params.contact_n:
+            count += 1  # no finger touches: pushed out by the support, taken, or fallen
         else:
             count = 0
         if count >= params.support_debounce:

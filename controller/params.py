@@ -170,9 +170,10 @@ class ControllerParams(BaseModel):
         default=0.03, gt=0.0,
         description="with support_ratio, the support push the release needs is support_ratio "
         "times the most the hand has carried, at least this and at most support_min_n, N; a "
-        "support that pushes the object out of the grasp (no active finger touching after "
-        "a push) counts towards the release too (None: support_min_n always, the law as "
-        "before): a light object slides up through the grasp before it pushes 0.3 N")
+        "frame in which no active finger touches the carried object any more (pushed out "
+        "by the support, taken, fallen) counts towards the release too (None: "
+        "support_min_n always and an empty hand closes, the law as before): a light object "
+        "slides up through the grasp before it pushes 0.3 N")
     support_ratio: float = Field(
         default=0.25, gt=0.0,
         description="the support push a release needs, as a part of the carried load "

@@ -605,8 +605,10 @@ def test_a_load_across_gravity_is_a_right_angle_and_does_not_carry() -> None:
 
 
 def test_zero_net_force_has_no_angle_and_neither_carries_nor_supports() -> None:
-    """With both thresholds at 0 N, only the undefined angle keeps a zero load inert."""
-    params = ControllerParams(carry_min_n=0.0, support_min_n=0.0)
+    """With both thresholds at 0 N, only the undefined angle keeps a zero load inert (the
+    relative support test off: with it, a carried grasp in which no finger touches any more
+    lets go, tests/test_law_extensions.py)."""
+    params = ControllerParams(carry_min_n=0.0, support_min_n=0.0, support_floor_n=None)
     zero = _flat_load((0.0, 0.0, 0.0))
     state = ControllerState(Mode.GRASP, GraspType.TRIPOD, 0.05)
     for _ in range(30):

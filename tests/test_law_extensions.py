@@ -312,16 +312,25 @@ def test_a_1_g_object_in_the_sensors_noise_is_carried_and_a_light_touch_sets_it_
             assert frames <= params.support_debounce + 1
 
 
-def test_a_support_that_pushes_the_object_out_of_the_grasp_releases_it() -> None:
-    """A push, then no finger touching: the object is on the support (or gone); counted
-    towards the release, where the paper's law starts the count again and closes."""
-    for params, released in ((RELATIVE, True), (PARAMS, False)):
+@pytest.mark.parametrize("pushed", [True, False])
+def test_a_carried_object_that_leaves_the_grasp_is_let_go(pushed: bool) -> None:
+    """No finger touching a carried object any more: pushed out by the support, taken by a
+    person, or fallen; counted towards the release (with hold_on_outside_push the grasp
+    holds meanwhile), where the paper's law closes on the empty hand."""
+    holding = RELATIVE.model_copy(update={"hold_on_outside_push": True})
+    for params, released in ((holding, True), (PARAMS, False)):
         state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.04, carried_count=99)
-        state, cmd = step(state, _pinch(-0.4), params)
-        assert cmd.support_count == 1
-        for _ in range(params.support_debounce):
+        if pushed:
+            state, cmd = step(state, _pinch(-0.4), params)
+            assert cmd.support_count == 1
+        frames = params.support_debounce - pushed
+        sizes = []
+        for _ in range(frames):
             state, cmd = step(state, _pinch(0.0, squeeze_n=0.0), params)
+            sizes.append(cmd.grasp_size_m)
         assert (cmd.mode is Mode.RELEASE) is released
+        if released:
+            assert min(sizes) >= 0.04  # never closed on the empty hand
 
 
 @settings(deadline=None, max_examples=150)
