@@ -6,7 +6,7 @@ A :class:`Person` is a frame callback of a :class:`~handsim.simulation.Simulatio
 Its actions are force-limited, like a real hand's (see :meth:`World.person_hold`):
 
 * :meth:`Person.offer` holds the object at a point in the air (a person handing it to the
-  robot) until :meth:`Person.let_go`;
+  robot) until :meth:`Person.let_go`, which eases the hold off over half a second;
 * :meth:`Person.take_from_below` grips the object where it is and pushes it up by a few
   millimetres (how a person signals "I have it" in a robot-to-human handover), and keeps
   holding it there;
@@ -28,6 +28,10 @@ from handsim.rotations import Vec
 from handsim.simulation import Simulation
 
 
+#: How long the person's hand takes to let go of an object, s.
+LET_GO_S = 0.5
+
+
 class Person:
     """Scripted human actions on the simulation's object."""
 
@@ -39,6 +43,8 @@ class Person:
         self._interval_s = 0.0
         self._next_coin_s = math.inf
         self.started_s: dict[str, float] = {}
+        self._held: tuple[np.ndarray, float] | None = None  # the hold's target and strength
+        self._easing: tuple[float, float] | None = None  # a let-go's start and length, s
         self.mass_times_s: list[float] = []
         sim.on_frame(self._on_frame)
 
@@ -52,9 +58,12 @@ class Person:
             raise ValueError("lift_m and max_force_n must be positive")
         self._queue("take", (lift_m, max_force_n))
 
-    def let_go(self) -> None:
-        """Stop touching the object."""
-        self._queue("let_go", ())
+    def let_go(self, over_s: float = LET_GO_S) -> None:
+        """Stop touching the object, the hold easing off to nothing over ``over_s`` (a hand
+        that opens, handing the weight over, rather than vanishing)."""
+        if not over_s >= 0:
+            raise ValueError("over_s must not be negative")
+        self._queue("let_go", (over_s,))
 
     def add_mass(self, kg_per_step: float, steps: int, interval_s: float) -> None:
         """Drop ``kg_per_step`` into the object ``steps`` times, ``interval_s`` apart."""
@@ -84,12 +93,25 @@ class Person:
                 self._next_coin_s = t_s + self._interval_s
         for action, args in pending:
             self.started_s[action] = t_s
+            self._easing = None
             if action == "offer":
+                self._held = (np.array(args[:3]), args[3])
                 world.person_hold(args[:3], max_force_n=args[3])
             elif action == "take":
                 target = world.object_pose().pos + np.array([0.0, 0.0, args[0]])
+                self._held = (target, args[1])
                 world.person_hold(target, max_force_n=args[1])
+            elif self._held is not None and args[0] > 0.0:
+                self._easing = (t_s, args[0])
             else:
+                self._held = None
+                world.person_let_go()
+        if self._easing is not None and self._held is not None:
+            left = 1.0 - (t_s - self._easing[0]) / self._easing[1]
+            if left > 0.0:
+                world.person_hold(self._held[0], max_force_n=self._held[1] * left)
+            else:
+                self._easing, self._held = None, None
                 world.person_let_go()
         if coin is not None:
             world.add_mass(world.spec.name, coin)

@@ -69,8 +69,11 @@ TOUCH_SPEED_M_S = 0.01
 LOWER_PAST_M = 0.02
 #: Height over its place on the table at which the person offers an object, m.
 OFFER_HEIGHT_M = 0.15
-#: How hard the person holds the offered object, N (gently: it centres itself in the grasp).
+#: How hard the person holds the offered object beyond carrying its weight, N (gently: it
+#: centres itself in the grasp).
 OFFER_FORCE_N = 1.0
+#: Standard gravity, m/s^2.
+GRAVITY_M_S2 = 9.81
 #: The add-weight experiment's lots: four 5 g coins each, three of them, 2.5 s apart.
 LOT_KG = 4 * objects.COIN_MASS_KG
 LOTS = 3
@@ -408,7 +411,8 @@ def _stage(rig: VirtualRig, experiment: Experiment, grasp_type: str) -> GraspPla
     world.reset(position=position, flange_pos=placement.approach_pos,
                 flange_quat=placement.flange_quat, q8=pre)
     if position is not None:
-        rig.person.offer(position, max_force_n=OFFER_FORCE_N)
+        weight_n = GRAVITY_M_S2 * world.object_mass()
+        rig.person.offer(position, max_force_n=OFFER_FORCE_N + weight_n)
     return placement
 
 

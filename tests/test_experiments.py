@@ -332,3 +332,14 @@ def test_a_light_object_is_set_down_by_feel_and_let_go(
     assert outcome.details["support_felt"] == 1.0
     assert outcome.release_delay_s < 0.5
     assert outcome.peak_normal_n < objects.get(name).crush_limit_n
+
+
+@pytest.mark.slow
+def test_an_object_handed_over_is_held_as_the_persons_hand_eases_off(tmp_path: Path) -> None:
+    """The chips can (205 g) handed to the hand: the person, who held its weight and 1 N
+    more, eases off over half a second, the grip takes the weight as it comes, and the lots
+    are answered; a hand that let go at once dropped it on a grip set for no load."""
+    outcome = run_experiment(EXPERIMENTS["add_weight"], RunConfig(
+        out_dir=tmp_path, object="chips_can", plot=False, log=False))
+    _held_and_let_go_at_the_support(outcome, lift_mm=50.0)
+    assert outcome.details["tightened_steps"] == 3
