@@ -27,7 +27,6 @@ import numpy as np
 from handsim.rotations import Vec
 from handsim.simulation import Simulation
 
-
 #: How long the person's hand takes to let go of an object, s.
 LET_GO_S = 0.5
 
