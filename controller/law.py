@@ -22,8 +22,8 @@ Per step, over the active fingers of the grasp type:
 2. Low-pass: ``x_hat <- a*x + (1-a)*x_hat`` with ``a_n`` for ``fn`` and ``a_t`` for ``ft``.
 3. Band (:meth:`ControllerParams.band`): ``f_min = G*ft_hat + f_offset``,
    ``f_max = f_min + w`` with a width that grows with the load,
-   ``w = band_n + band_ratio*f_min`` (``band_ratio = 0`` is a fixed width, the paper's
-   form; why not fixed: docs/TUNING.md).
+   ``w = band_n + band_ratio*G*ft_hat``, the part that the load asks for (``band_ratio =
+   0`` is a fixed width, the paper's form; why not fixed: docs/TUNING.md).
 4. GRASP: ``g -= K*(f_min - fn_hat)`` below the band, ``g += K*(fn_hat - f_max)`` above
    it, unchanged inside it.
 5. RELEASE: ``g += K_release*max(fn_hat, 0)`` (never closes).
@@ -413,8 +413,9 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
     cap = params.max_normal_n
     offset = params.force_offset_n if cap is None \
         else min(params.force_offset_n, params.offset_cap_ratio * cap)
-    f_min = params.gain * boost * floor_load + offset
-    f_max = f_min + params.band_n + params.band_ratio * f_min
+    asked = params.gain * boost * floor_load
+    f_min = asked + offset
+    f_max = f_min + params.band_n + params.band_ratio * asked
     if cap is not None:
         # The band is on the mean, the cap on the hardest-pressing finger: on the mean, the
         # cap is where that finger reaches it at the fingers' present shares of the squeeze.

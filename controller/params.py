@@ -9,7 +9,7 @@ light cannot catch a load that lands at once (a handful of coins) before the obj
 sweep of the catalog's objects. K, which the paper gives without a unit, is metres of grasp
 size per newton of force error per control step (one sensor frame), and must stay below
 about 1 / contact stiffness or the grasp oscillates; the deadband widens with the load,
-``w = band_n + band_ratio * f_min``, because a fixed width suits one weight only. The
+``w = band_n + band_ratio * G * f_t``, because a fixed width suits one weight only. The
 measurements behind each default, with the commands that reproduce them, are in
 docs/TUNING.md; docs/CONTROL_LAW.md ties each setting to the paper.
 """
@@ -43,11 +43,12 @@ class ControllerParams(BaseModel):
         description="f_offset: least normal force per finger, N (the paper: 0.05; see "
         "offset_cap_ratio for fragile objects)")
     band_n: float = Field(
-        default=0.05, ge=0.0, description="fixed part of the deadband's width above f_min, N")
+        default=0.075, ge=0.0, description="fixed part of the deadband's width above f_min, N")
     band_ratio: float = Field(
         default=0.5, ge=0.0,
-        description="part of the deadband's width proportional to f_min (0: a fixed width, "
-        "the paper's form), dimensionless")
+        description="part of the deadband's width proportional to the squeeze the load asks "
+        "for, G times the tangential load (0: a fixed width, the paper's form), "
+        "dimensionless")
     k_grasp_m_per_n: float = Field(
         default=0.002, gt=0.0,
         description="K: grasp-size change per newton of force error per control step, m/N")
@@ -197,7 +198,7 @@ class ControllerParams(BaseModel):
         """The paper's law exactly: its G, f_offset, a_t and a_n, the pads' shear as the load,
         a fixed band, and none of the extensions (the sweep's ``paper`` baseline)."""
         return cls.model_validate({**EXTENSIONS_OFF, "force_model": "pad_shear",
-                                   "band_ratio": 0.0})
+                                   "band_ratio": 0.0, "band_n": 0.05})
 
     @property
     def extended(self) -> bool:
@@ -223,8 +224,9 @@ class ControllerParams(BaseModel):
     def band(self, tangential_n: float) -> tuple[float, float]:
         """(f_min, f_max) for a filtered tangential load: the least squeeze that holds it, and
         the squeeze above which the grasp loosens (the band widens with the load)."""
-        f_min = self.gain * tangential_n + self.force_offset_n
-        return f_min, f_min + self.band_n + self.band_ratio * f_min
+        asked = self.gain * tangential_n
+        f_min = asked + self.force_offset_n
+        return f_min, f_min + self.band_n + self.band_ratio * asked
 
     @property
     def size_range_m(self) -> tuple[float, float]:

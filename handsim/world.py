@@ -52,6 +52,11 @@ _PERSON_DAMPING = 20.0  # N s/m
 _PERSON_TILT_STIFFNESS = 0.05  # N m/rad
 _PERSON_TILT_DAMPING = 0.002  # N m s/rad
 _PERSON_GRIP_M = 0.03
+# The person's force is applied once per step, explicitly, so their spring and damper are
+# stable only while k dt^2 / m and c dt / m stay small (for the tilt: over the least moment
+# of inertia); for a light object (a 1 g cotton ball: c dt / m = 40) they are scaled down to
+# this bound, else the object chatters in the person's hand at the force cap.
+_PERSON_STABLE = 0.5
 
 
 def _ramp_steps(ramp_s: float) -> int:
@@ -584,6 +589,17 @@ class World:
         """The force the person applies now, N (world)."""
         return self._xfrc[:3].copy()
 
+    def _person_gains(self, mass: float) -> tuple[float, float, float, float]:
+        """The person's spring and damper, for the force and the tilt, within the explicit
+        step's stability bound for this object (``_PERSON_STABLE``)."""
+        dt = float(self.model.opt.timestep)
+        inertia = float(self.model.body_inertia[self._object_body].min())
+        bound = _PERSON_STABLE
+        return (min(_PERSON_STIFFNESS, bound * mass / (dt * dt)),
+                min(_PERSON_DAMPING, bound * mass / dt),
+                min(_PERSON_TILT_STIFFNESS, bound * inertia / (dt * dt)),
+                min(_PERSON_TILT_DAMPING, bound * inertia / dt))
+
     def _apply_person_hold(self, target: list[float], cap: float) -> None:
         """The held object's spring-damper force and upright torque for the coming step.
 
@@ -594,7 +610,7 @@ class World:
         p0, p1, p2 = self._obj_pos.tolist()
         v0, v1, v2 = self._obj_vel.tolist()
         g0, g1, g2 = self._gravity.tolist()
-        k, c = _PERSON_STIFFNESS, _PERSON_DAMPING
+        k, c, kt, ct = self._person_gains(mass)
         f0 = -mass * g0 + k * (target[0] - p0) - c * v0
         f1 = -mass * g1 + k * (target[1] - p1) - c * v1
         f2 = -mass * g2 + k * (target[2] - p2) - c * v2
@@ -606,10 +622,9 @@ class World:
         s0, s1, s2 = (rot @ self._obj_spin).tolist()  # world frame
         # The object's axis cross world z, as np.cross computes it (same products, same order).
         a0, a1, a2 = rot[:, 2].tolist()
-        k, c = _PERSON_TILT_STIFFNESS, _PERSON_TILT_DAMPING
-        q0 = k * (a1 * 1.0 - a2 * 0.0) - c * s0
-        q1 = k * (a2 * 0.0 - a0 * 1.0) - c * s1
-        q2 = k * (a0 * 0.0 - a1 * 0.0) - c * s2
+        q0 = kt * (a1 * 1.0 - a2 * 0.0) - ct * s0
+        q1 = kt * (a2 * 0.0 - a0 * 1.0) - ct * s1
+        q2 = kt * (a0 * 0.0 - a1 * 0.0) - ct * s2
         limit = cap * _PERSON_GRIP_M
         size = math.sqrt(0.0 + q0 * q0 + q1 * q1 + q2 * q2)
         if size > limit:

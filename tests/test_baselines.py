@@ -31,7 +31,7 @@ def test_the_error_is_the_distance_outside_the_band_and_zero_inside(
         normal: float, tangential: float, band_n: float, ratio: float) -> None:
     params = PARAMS.model_copy(update={"band_n": band_n, "band_ratio": ratio})
     f_min = params.gain * tangential + params.force_offset_n
-    f_max = f_min * (1 + ratio) + band_n
+    f_max = f_min + ratio * params.gain * tangential + band_n
     error = finger_force_error(normal, tangential, params)
     if normal < f_min:
         assert error == pytest.approx(f_min - normal) and error > 0  # flex: too little

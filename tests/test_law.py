@@ -92,8 +92,8 @@ def _filtered(state: ControllerState, obs: Observation,
     fn_hat = PARAMS.alpha_normal * fn + (1 - PARAMS.alpha_normal) * state.normal_hat_n
     ft_hat = PARAMS.alpha_tangential * ft + (1 - PARAMS.alpha_tangential) * state.tangential_hat_n
     f_min = PARAMS.gain * ft_hat + PARAMS.force_offset_n
-    # The band's width grows with the load: w = band_n + band_ratio * f_min.
-    return fn_hat, ft_hat, f_min, f_min + PARAMS.band_n + PARAMS.band_ratio * f_min
+    # The band's width grows with the load: w = band_n + band_ratio * G * ft_hat.
+    return fn_hat, ft_hat, f_min, f_min + PARAMS.band_n + PARAMS.band_ratio * PARAMS.gain * ft_hat
 
 
 def _clamp(size: float) -> float:
@@ -166,13 +166,14 @@ def test_the_band_edges_decide_the_update(
 def test_any_band_setting_reports_its_band_and_holds_still_inside_it(
     state: ControllerState, obs: Observation, band_n: float, ratio: float, more: float
 ) -> None:
-    """f_max = f_min (1 + band_ratio) + band_n for any setting; inside it the size stays
+    """f_max = f_min + band_ratio G ft + band_n for any setting; inside it the size stays
     exactly; a wider band (larger band_ratio) never opens the grasp further."""
     params = PARAMS.model_copy(update={"band_n": band_n, "band_ratio": ratio})
     wider = params.model_copy(update={"band_ratio": ratio + more})
     _, cmd = step(state, obs, params)
     _, cmd_wider = step(state, obs, wider)
-    assert cmd.f_max_n == pytest.approx(cmd.f_min_n * (1 + ratio) + band_n, abs=1e-12)
+    asked = cmd.f_min_n - params.force_offset_n
+    assert cmd.f_max_n == pytest.approx(cmd.f_min_n + ratio * asked + band_n, abs=1e-12)
     if cmd.f_min_n <= cmd.normal_hat_n <= cmd.f_max_n:
         assert cmd.grasp_size_m == state.grasp_size_m
     assert cmd_wider.grasp_size_m <= cmd.grasp_size_m + 1e-15
@@ -358,7 +359,8 @@ def test_a_bad_reading_holds_everything(
     # A held step still reports the band of the load it last saw.
     f_min = PARAMS.gain * state.tangential_hat_n + PARAMS.force_offset_n
     assert (cmd.f_min_n, cmd.f_max_n) == pytest.approx(
-        (f_min, f_min * (1 + PARAMS.band_ratio) + PARAMS.band_n), abs=1e-12)
+        (f_min, f_min + PARAMS.band_ratio * (f_min - PARAMS.force_offset_n) + PARAMS.band_n),
+        abs=1e-12)
 
 
 @settings(deadline=None)

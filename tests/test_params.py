@@ -59,7 +59,7 @@ def test_the_default_band_is_narrow_for_the_empty_cup_and_wide_for_the_bottle() 
     carried by three fingers."""
     p = ControllerParams()
     width = {kg: p.band(kg * 9.81 / 3)[1] - p.band(kg * 9.81 / 3)[0] for kg in (0.010, 0.380)}
-    assert width[0.010] < 0.25  # less than one 40 g lot raises f_min (0.26 N)
+    assert width[0.010] < 0.13  # less than one 20 g lot raises f_min
     assert width[0.380] > 1.0
     # A fixed width (the paper's form) with band_ratio 0; 1.0 N was this SDK's earlier default.
     assert ControllerParams(band_n=1.0, band_ratio=0.0).band(1.0) == pytest.approx((2.3, 3.3))
@@ -124,7 +124,7 @@ def test_every_default_is_pinned_as_a_literal() -> None:
     assert ControllerParams().model_dump() == {
         "gain": 2.0,
         "force_offset_n": 0.3,
-        "band_n": 0.05,
+        "band_n": 0.075,
         "band_ratio": 0.5,
         "k_grasp_m_per_n": 0.002,
         "k_release_m_per_n": 0.001,
@@ -166,10 +166,11 @@ def test_every_default_is_pinned_as_a_literal() -> None:
 
 
 def test_the_default_band_in_numbers() -> None:
-    """f_min = 2.0 * 1.5 + 0.3 = 3.3 N; width 0.05 + 0.5 * 3.3 = 1.7 N."""
+    """f_min = 2.0 * 1.5 + 0.3 = 3.3 N; width 0.075 + 0.5 * 2.0 * 1.5 = 1.575 N (the part
+    proportional to what the load asks for, the least grip left out)."""
     f_min, f_max = ControllerParams().band(1.5)
     assert f_min == pytest.approx(3.3)
-    assert f_max == pytest.approx(5.0)
+    assert f_max == pytest.approx(4.875)
 
 
 @pytest.mark.parametrize(

@@ -192,6 +192,24 @@ def test_effort_fraction_caps_the_actuator_torque_and_zero_makes_it_limp() -> No
         world.set_effort_fractions(np.full(8, 1.5))
 
 
+@pytest.mark.parametrize("name", ["cotton_ball", "paper_cup", "foam_brick", "chips_can"])
+def test_a_person_holds_a_light_object_still_in_the_air(name: str) -> None:
+    """1 g to 205 g held 5 cm over the table by a 4 N hand: it settles at the target, and
+    the hand's force settles at the object's weight, not chattering at the cap (the explicit
+    spring-damper's gains are bounded by the object's mass and inertia)."""
+    world = World(name)
+    target = world.object_pose().pos + np.array([0.0, 0.0, 0.05])
+    world.person_hold(target, max_force_n=4.0)
+    world.step(_steps(1.5))
+    forces = []
+    for _ in range(50):
+        world.step(1)
+        forces.append(np.linalg.norm(world.person_force()))
+    weight = world.object_mass() * 9.81
+    assert np.linalg.norm(world.object_pose().pos - target) < 0.002 + weight / 300.0
+    assert max(forces) < weight + 0.05 and min(forces) > weight - 0.05
+
+
 def test_person_pushes_and_holds_the_object() -> None:
     world = World("foam_brick")
     z0 = world.object_pose().pos[2]
