@@ -4,7 +4,9 @@ Draws a run as the paper's figures do: mean normal force (blue), f_min (purple d
 f_max (yellow dashed), mean tangential force (green) and the grasp size (red), over time,
 with the controller's mode shaded behind; on request (``per_finger``) each finger's own normal
 force too, thin, as the sensors measured it. A bare ``Figure`` renders PNG with matplotlib's
-Agg renderer: no display and no pyplot global state, so it is safe in threads and CI."""
+Agg renderer: no display and no pyplot global state, so it is safe in threads and CI. Its
+margins are fixed (:data:`MARGINS`) rather than laid out by matplotlib's layout engine,
+which measures every label before the real drawing and costs more than the drawing."""
 
 from __future__ import annotations
 
@@ -21,6 +23,10 @@ from rh8d.description import FINGERS
 MODE_COLOURS = {Mode.OPEN: "#dddddd", Mode.GRASP: "#cfe8cf", Mode.RELEASE: "#cfdcf2"}
 #: Each finger's normal-force line (``per_finger``), in :data:`rh8d.description.FINGERS` order.
 FINGER_COLOURS = ("tab:orange", "tab:cyan", "tab:pink", "tab:olive", "tab:brown")
+#: The axes' place in the figure (fractions of its 9 x 5.5 in): room for the tick labels and
+#: axis labels of forces up to hundreds of newtons, and for the title when there is one.
+MARGINS = {"left": 0.08, "right": 0.985, "bottom": 0.085, "hspace": 0.06}
+TOP = {True: 0.93, False: 0.975}  # with and without a title
 
 
 def _mode_spans(t: np.ndarray, modes: tuple[Mode, ...]) -> list[tuple[float, float, Mode]]:
@@ -43,7 +49,8 @@ def signal_figure(run: Run, title: str = "", *, per_finger: bool = False) -> Fig
     if not run.commands:
         raise ValueError("the run has no cycles to plot")
     t = run.time_s - run.time_s[0]
-    fig = Figure(figsize=(9, 5.5), layout="constrained")
+    fig = Figure(figsize=(9, 5.5))
+    fig.subplots_adjust(top=TOP[bool(title)], **MARGINS)
     forces, size = fig.subplots(2, 1, sharex=True, height_ratios=(2, 1))
     for ax in (forces, size):
         for start, end, mode in _mode_spans(t, run.modes):
