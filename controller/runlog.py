@@ -220,6 +220,9 @@ class _McapFile:
         self._stream = stream
         self._chunk_size = chunk_size
         self._chunk = bytearray()  # the open chunk's records, uncompressed
+        #: Messages of the open chunk not yet packed into it: (channel, time, data, sequence).
+        self._queued: list[tuple[int, int, bytes, int]] = []
+        self._size = 0  # the open chunk's size with its queued messages packed, bytes
         self._chunk_messages = 0
         self._chunk_start = self._chunk_end = 0  # its message times
         self._indexes: dict[int, list[int]] = {}  # its messages' (time, offset) by channel
@@ -235,14 +238,18 @@ class _McapFile:
     def schema(self, name: str, encoding: str, data: bytes) -> int:
         schema = Schema(id=len(self._schemas) + 1, data=data, encoding=encoding, name=name)
         self._schemas.append(schema)
+        self._pack_queued()  # the records in the order they came
         self._chunk += _records(schema)
+        self._size = len(self._chunk)
         return int(schema.id)
 
     def channel(self, topic: str, message_encoding: str, schema_id: int) -> int:
         channel = Channel(id=len(self._channels) + 1, topic=topic,
                           message_encoding=message_encoding, metadata={}, schema_id=schema_id)
         self._channels.append(channel)
+        self._pack_queued()
         self._chunk += _records(channel)
+        self._size = len(self._chunk)
         return int(channel.id)
 
     def attachment(self, time: int, name: str, media_type: str, data: bytes) -> None:
@@ -255,30 +262,46 @@ class _McapFile:
         self._stream.write(record)
 
     def message(self, channel: int, time: int, data: bytes, sequence: int) -> None:
-        """One message, logged and published at ``time`` (ns)."""
-        if not self._messages or time < self._start:
-            self._start = time
-        if time > self._end:
-            self._end = time
-        self._messages += 1
-        self._counts[channel] = self._counts.get(channel, 0) + 1
-        chunk = self._chunk
-        if not self._chunk_messages or time < self._chunk_start:
-            self._chunk_start = time
-        if time > self._chunk_end:
-            self._chunk_end = time
-        self._chunk_messages += 1
-        index = self._indexes.get(channel)
-        if index is None:
-            index = self._indexes[channel] = []
-        index += (time, len(chunk))
-        chunk += _MESSAGE.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel, sequence,
-                               time, time)
-        chunk += data
-        if len(chunk) > self._chunk_size:
+        """One message, logged and published at ``time`` (ns). Only queued here: the
+        open chunk's messages are packed and indexed together (:meth:`_pack_queued`) when
+        it closes, at the same place in the file."""
+        self._queued.append((channel, time, data, sequence))
+        self._size += _MESSAGE.size + len(data)
+        if self._size > self._chunk_size:
             self._close_chunk()
 
+    def _pack_queued(self) -> None:
+        """The queued messages into the open chunk, in order, with their index entries,
+        times and counts."""
+        queued = self._queued
+        if not queued:
+            return
+        times = [m[1] for m in queued]
+        low, high = min(times), max(times)
+        if not self._messages or low < self._start:
+            self._start = low
+        if high > self._end:
+            self._end = high
+        if not self._chunk_messages or low < self._chunk_start:
+            self._chunk_start = low
+        if high > self._chunk_end:
+            self._chunk_end = high
+        self._messages += len(queued)
+        self._chunk_messages += len(queued)
+        chunk, indexes, counts = self._chunk, self._indexes, self._counts
+        pack, opcode, fields = _MESSAGE.pack, int(Opcode.MESSAGE), _MESSAGE_FIELDS
+        for channel, time, data, sequence in queued:
+            counts[channel] = counts.get(channel, 0) + 1
+            index = indexes.get(channel)
+            if index is None:
+                index = indexes[channel] = []
+            index += (time, len(chunk))
+            chunk += pack(opcode, fields + len(data), channel, sequence, time, time)
+            chunk += data
+        queued.clear()
+
     def _close_chunk(self) -> None:
+        self._pack_queued()
         if not self._chunk_messages:
             return
         self._chunks += 1
@@ -305,6 +328,7 @@ class _McapFile:
             compressed_size=len(compressed), uncompressed_size=len(data)))
         self._stream.write(index_records)
         self._chunk = bytearray()
+        self._size = 0
         self._chunk_messages = self._chunk_start = self._chunk_end = 0
         self._indexes = {}
 
