@@ -6,19 +6,31 @@ with the controller's mode shaded behind; on request (``per_finger``) each finge
 force too, thin, as the sensors measured it. A bare ``Figure`` renders PNG with matplotlib's
 Agg renderer: no display and no pyplot global state, so it is safe in threads and CI. Its
 margins are fixed (:data:`MARGINS`) rather than laid out by matplotlib's layout engine,
-which measures every label before the real drawing and costs more than the drawing."""
+which measures every label before the real drawing and costs more than the drawing.
+
+Python's cyclic garbage collector is paused while a figure is made and written
+(:func:`gc_paused`), and matplotlib, loaded only then, is imported with it paused and its
+objects moved straight to the collector's oldest generation: the import makes hundreds of
+thousands of objects that live as long as the process, and the collections it would
+trigger walk them, and every other object, over and over for almost no garbage."""
 
 from __future__ import annotations
 
+import contextlib
+import gc
+import sys
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
-from matplotlib.patches import Patch
 
 from controller.law import Mode
 from controller.runlog import Run, read_run
 from rh8d.description import FINGERS
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 MODE_COLOURS = {Mode.OPEN: "#dddddd", Mode.GRASP: "#cfe8cf", Mode.RELEASE: "#cfdcf2"}
 #: Each finger's normal-force line (``per_finger``), in :data:`rh8d.description.FINGERS` order.
@@ -27,6 +39,19 @@ FINGER_COLOURS = ("tab:orange", "tab:cyan", "tab:pink", "tab:olive", "tab:brown"
 #: axis labels of forces up to hundreds of newtons, and for the title when there is one.
 MARGINS = {"left": 0.08, "right": 0.985, "bottom": 0.085, "hspace": 0.06}
 TOP = {True: 0.93, False: 0.975}  # with and without a title
+
+
+@contextlib.contextmanager
+def gc_paused() -> Iterator[None]:
+    """No automatic cyclic garbage collection inside (the garbage is collected after, as
+    usual); the collector is left as it was found."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def _mode_spans(t: np.ndarray, modes: tuple[Mode, ...]) -> list[tuple[float, float, Mode]]:
@@ -48,6 +73,28 @@ def signal_figure(run: Run, title: str = "", *, per_finger: bool = False) -> Fig
     ``per_finger``: also each finger's normal force, labelled ``<finger> normal force``."""
     if not run.commands:
         raise ValueError("the run has no cycles to plot")
+    with gc_paused():
+        return _signal_figure(run, title, per_finger)
+
+
+def _import_matplotlib() -> None:
+    """matplotlib's figure and patches imported (once) with the collector paused, and what
+    is alive then promoted to its oldest generation, as surviving two collections would
+    (``freeze`` and ``unfreeze`` move the lists, walking nothing)."""
+    if "matplotlib.patches" in sys.modules and "matplotlib.figure" in sys.modules:
+        return
+    with gc_paused():
+        import matplotlib.figure
+        import matplotlib.patches  # noqa: F401
+    gc.freeze()
+    gc.unfreeze()
+
+
+def _signal_figure(run: Run, title: str, per_finger: bool) -> Figure:
+    _import_matplotlib()
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
     t = run.time_s - run.time_s[0]
     fig = Figure(figsize=(9, 5.5))
     fig.subplots_adjust(top=TOP[bool(title)], **MARGINS)
@@ -90,7 +137,8 @@ def plot_run(log: str | Path, out: str | Path | None = None, run: Run | None = N
     """
     log = Path(log)
     target = Path(out) if out is not None else log.with_suffix(".png")
-    fig = signal_figure(read_run(log) if run is None else run, title=log.name,
-                        per_finger=per_finger)
-    fig.savefig(target, format="png", dpi=120)
+    run = read_run(log) if run is None else run
+    with gc_paused():
+        fig = signal_figure(run, title=log.name, per_finger=per_finger)
+        fig.savefig(target, format="png", dpi=120)
     return target

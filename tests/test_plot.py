@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -12,7 +14,14 @@ from matplotlib.image import imread
 
 from controller import ControllerParams, ControllerState, Mode, Observation, Request, step
 from controller.params import EXTENSIONS_OFF
-from controller.plot import FINGER_COLOURS, MODE_COLOURS, _mode_spans, signal_figure
+from controller.plot import (
+    FINGER_COLOURS,
+    MODE_COLOURS,
+    _mode_spans,
+    gc_paused,
+    plot_run,
+    signal_figure,
+)
 from controller.runlog import RunLogWriter, read_run
 from experiments.command import main
 from rh8d.description import FINGERS
@@ -132,3 +141,37 @@ def test_rh8d_plot_reports_a_bad_file(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["plot", str(tmp_path / "junk.mcap")]) == 1
     assert "not an MCAP file" in capsys.readouterr().err
     assert main(["plot", str(tmp_path / "missing.mcap")]) == 1
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_the_collector_is_paused_inside_and_left_as_it_was(enabled: bool) -> None:
+    was = gc.isenabled()
+    try:
+        gc.enable() if enabled else gc.disable()
+        with gc_paused():
+            assert not gc.isenabled()
+        assert gc.isenabled() is enabled
+        with pytest.raises(RuntimeError), gc_paused():
+            raise RuntimeError("the figure failed")
+        assert gc.isenabled() is enabled
+    finally:
+        gc.enable() if was else gc.disable()
+
+
+def test_the_figure_is_drawn_with_the_collector_paused(log: Path, tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """Whatever matplotlib's savefig does runs without automatic collections, and the
+    collector is on again after."""
+    from matplotlib.figure import Figure
+
+    seen: list[bool] = []
+    savefig = Figure.savefig
+
+    def spy(self: Figure, *args: Any, **kwargs: Any) -> None:
+        seen.append(gc.isenabled())
+        savefig(self, *args, **kwargs)
+    monkeypatch.setattr(Figure, "savefig", spy)
+    assert gc.isenabled()
+    plot_run(log, tmp_path / "run.png")
+    assert seen == [False] and gc.isenabled()
+    assert imread(tmp_path / "run.png").shape[:2] == (660, 1080)
