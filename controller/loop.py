@@ -159,6 +159,11 @@ class LoopStats:
                 f"{self.cpu_median_s * 1e3:.3f} ms; jitter {self.jitter_s * 1e3:.2f} ms")
 
 
+def _stopped_by(err: Exception) -> LoopStopped:
+    """What the loop raises when ``err`` (a fault) stopped it."""
+    return LoopStopped(f"grasp loop stopped, hand holds its last posture: {err}")
+
+
 def _median(values: deque[float]) -> float:
     return statistics.median(values) if values else math.nan
 
@@ -322,8 +327,20 @@ class GraspLoop:
         simulation answering each of its frames at once. Raises :class:`LoopStopped` like
         ``run``.
         """
-        with self._in_this_thread():
+        # _in_this_thread's guard written out: this runs once a frame, and a generator-based
+        # context manager costs more than the guard itself.
+        if not self._running.acquire(blocking=False):
+            raise RuntimeError("the loop is already running in another thread")
+        try:
+            if self._frames_at_start is None:
+                self._begin()
             return self._cycle()
+        except LoopStopped:
+            raise
+        except self._faults as err:  # a port went away
+            raise _stopped_by(err) from err
+        finally:
+            self._running.release()
 
     @contextlib.contextmanager
     def _in_this_thread(self) -> Iterator[None]:
@@ -337,7 +354,7 @@ class GraspLoop:
         except LoopStopped:
             raise
         except self._faults as err:  # a port went away
-            raise LoopStopped(f"grasp loop stopped, hand holds its last posture: {err}") from err
+            raise _stopped_by(err) from err
         finally:
             self._running.release()
 
