@@ -14,6 +14,9 @@ ratio to the first row, the median over ``--runs``:
   the pick-and-place experiment on the default transport with its log and plot, set-up
   included (the outcome's own ``sim_s / wall_s``);
 * ``full stack, in process, no plot``: the same without drawing the PNG;
+* ``README's first command, fresh``: ``examples/pick_and_place.py --json`` in a process of
+  its own, its ``sim_s / wall_s``: as the other in-process row, but the first run of its
+  process (matplotlib's import and the first drawing in its wall time, as a user sees it);
 * ``full stack, ptys``: the same as the first over two ptys (``--transport pty``), the
   drivers' and the controller's threads at work, no plot;
 * ``five experiments``: all five in a row on the default transport with their logs and
@@ -29,6 +32,8 @@ import json
 import os
 import resource
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -79,6 +84,17 @@ def pick_and_place(out: Path, **config: object) -> float:
     return outcome.sim_s / outcome.wall_s
 
 
+def readme_command(out: Path) -> float:
+    """The README's first command in a fresh process: its own ``sim_s / wall_s``."""
+    script = Path(__file__).resolve().parent.parent / "examples" / "pick_and_place.py"
+    done = subprocess.run([sys.executable, str(script), "--json", "--out", str(out)],
+                          capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise SystemExit(f"the README's first command failed: {done.stderr.strip()}")
+    outcome = json.loads(done.stdout)
+    return float(outcome["sim_s"]) / float(outcome["wall_s"])
+
+
 def five_experiments(out: Path) -> tuple[float, float]:
     """Simulated and wall seconds of the five experiments in a row."""
     sim = 0.0
@@ -108,6 +124,7 @@ def main() -> None:
                                                                        plot=False),
             "full stack, ptys": lambda: pick_and_place(out / "pty", plot=False,
                                                        transport="pty"),
+            "README's first command, fresh": lambda: readme_command(out / "readme"),
         }
         pick_and_place(out / "warm-up")  # imports, the decoder's session, matplotlib
         factors: dict[str, list[float]] = {name: [] for name in cases}
