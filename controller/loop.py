@@ -39,17 +39,16 @@ adds the hand's URDF to the log and, in simulation, the object and the ground tr
 
 from __future__ import annotations
 
-import contextlib
 import math
 import statistics
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -72,6 +71,7 @@ from seriallink import LinkError, Worker
 from synergy.kinematics import fingertip_frames
 
 FloatArray = NDArray[np.float64]
+_T = TypeVar("_T")
 
 #: Cycles of timing kept for the statistics (about three minutes at 50 Hz).
 _TIMING_WINDOW = 10_000
@@ -311,13 +311,15 @@ class GraspLoop:
         Raises :class:`LoopStopped` on a fault, after putting the hand in its safe state.
         Calling it again resumes (the first frame after a pause is held as stale).
         """
-        done = 0
-        with self._in_this_thread():
+        def cycles() -> None:
+            done = 0
             while not self._stop.is_set() and (max_cycles is None or done < max_cycles):
                 cmd = self._cycle()
                 done += 1
                 if until is not None and until(cmd):
                     break
+
+        self._in_this_thread(cycles)
         return self.stats()
 
     def cycle(self) -> Command:
@@ -327,30 +329,17 @@ class GraspLoop:
         simulation answering each of its frames at once. Raises :class:`LoopStopped` like
         ``run``.
         """
-        # _in_this_thread's guard written out: this runs once a frame, and a generator-based
-        # context manager costs more than the guard itself.
-        if not self._running.acquire(blocking=False):
-            raise RuntimeError("the loop is already running in another thread")
-        try:
-            if self._frames_at_start is None:
-                self._begin()
-            return self._cycle()
-        except LoopStopped:
-            raise
-        except self._faults as err:  # a port went away
-            raise _stopped_by(err) from err
-        finally:
-            self._running.release()
+        return self._in_this_thread(self._cycle)
 
-    @contextlib.contextmanager
-    def _in_this_thread(self) -> Iterator[None]:
-        """Cycles may run here (no other thread runs them); faults become LoopStopped."""
+    def _in_this_thread(self, body: Callable[[], _T]) -> _T:
+        """``body()`` with cycles allowed here (no other thread runs them) and faults turned
+        into LoopStopped (a plain call, not a context manager: it runs once a frame)."""
         if not self._running.acquire(blocking=False):
             raise RuntimeError("the loop is already running in another thread")
         try:
             if self._frames_at_start is None:
                 self._begin()
-            yield
+            return body()
         except LoopStopped:
             raise
         except self._faults as err:  # a port went away

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -23,33 +22,9 @@ from experiments.placement import (
 from handsim.rotations import matrix_from_quat
 from handsim.world import World
 from rh8d.description import FINGERS
-from synergy import PostureDecoder
-
-
-@cache
-def _decoder() -> PostureDecoder:
-    return PostureDecoder.load()
-
-
-def _clearance(world: World, placement: GraspPlacement, grasp_type: str, size_m: float,
-               finger: str) -> float:
-    return world.finger_clearance(posture(_decoder(), grasp_type, size_m),
-                                  placement.flange_pos, placement.flange_quat, finger)
-
-
-def _reach_size(world: World, placement: GraspPlacement, grasp_type: str,
-                finger: str) -> float:
-    """The largest grasp size at which ``finger`` reaches the object (bisection, 0.1 mm)."""
-    low, high = _decoder().size_range[0], placement.pregrasp_size_m
-    assert _clearance(world, placement, grasp_type, high, finger) > 0.0
-    assert _clearance(world, placement, grasp_type, low, finger) < 0.0
-    while high - low > 1e-4:
-        mid = (low + high) / 2
-        if _clearance(world, placement, grasp_type, mid, finger) > 0.0:
-            high = mid
-        else:
-            low = mid
-    return low
+from tests.placement_helpers import clearance as _clearance
+from tests.placement_helpers import decoder as _decoder
+from tests.placement_helpers import reach_size as _reach_size
 
 
 def _centroid_height(world: World, placement: GraspPlacement, grasp_type: str,

@@ -25,39 +25,14 @@ from experiments.placement import (
 from handsim.rotations import matrix_from_quat
 from handsim.world import World
 from rh8d.description import FINGERS
-from synergy import PostureDecoder
-
-
-@cache
-def _decoder() -> PostureDecoder:
-    return PostureDecoder.load()
+from tests.placement_helpers import clearance as _clearance
+from tests.placement_helpers import decoder as _decoder
+from tests.placement_helpers import reach_size
 
 
 @cache
 def _world(name: str) -> World:
     return World(name)
-
-
-def _clearance(world: World, placement: GraspPlacement, grasp_type: str, size_m: float,
-               finger: str, shift: np.ndarray | None = None) -> float:
-    flange = placement.flange_pos if shift is None else placement.flange_pos + shift
-    return world.finger_clearance(posture(_decoder(), grasp_type, size_m), flange,
-                                  placement.flange_quat, finger)
-
-
-def _reach_size(world: World, placement: GraspPlacement, grasp_type: str,
-                finger: str) -> float:
-    """The largest grasp size at which ``finger`` reaches the object (bisection, 0.05 mm)."""
-    low, high = _decoder().size_range[0], placement.pregrasp_size_m
-    assert _clearance(world, placement, grasp_type, high, finger) > 0.0
-    assert _clearance(world, placement, grasp_type, low, finger) < 0.0
-    while high - low > 5e-5:
-        mid = (low + high) / 2
-        if _clearance(world, placement, grasp_type, mid, finger) > 0.0:
-            high = mid
-        else:
-            low = mid
-    return low
 
 
 def _thumb_index_line(world: World, rotation: np.ndarray, grasp_type: str,
@@ -112,7 +87,7 @@ def test_a_lateral_tripod_whose_middle_lands_in_the_object_is_held_as_a_pair_fro
     assert abs(np.degrees(np.arctan2(line[1], line[0]))) < 0.5  # across the box
     for finger in FINGERS:  # the open hand clears it, and the table
         assert _clearance(world, placement, grasp, placement.pregrasp_size_m, finger) >= 0.0
-    thumb, index = (_reach_size(world, placement, grasp, f) for f in ("thumb", "index"))
+    thumb, index = (reach_size(world, placement, grasp, f, 5e-5) for f in ("thumb", "index"))
     assert abs(thumb - index) < 0.001
     # Where they reach it, the middle is over the pair by the top, at most lightly on it.
     assert _clearance(world, placement, grasp, thumb, "middle") > -0.006
@@ -140,7 +115,7 @@ def test_a_pairs_first_touches_lie_on_opposite_sides_of_the_objects_axis(
     # it sideways out of the grasp at friction 0.3.
     world = _world(name)
     placement = place(world, _decoder(), grasp_type)
-    size = min(_reach_size(world, placement, grasp_type, f) for f in ("thumb", "index"))
+    size = min(reach_size(world, placement, grasp_type, f, 5e-5) for f in ("thumb", "index"))
     thumb, index = (_touch_normal(world, placement, grasp_type, size, f)
                     for f in ("thumb", "index"))
     assert np.degrees(np.arccos(np.clip(thumb @ index, -1.0, 1.0))) > 177.0
