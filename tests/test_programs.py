@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from controller.law import GraspType
+from controller.params import ControllerParams
 from experiments import EXPERIMENTS, Outcome, RunConfig, run_experiment
 from experiments.cli import ask_on_stderr
 from experiments.cli import main as cli_main
@@ -252,14 +253,21 @@ def _pulled_out(run: Run) -> None:
 
 @pytest.mark.slow
 def test_tightenings_count_only_while_the_object_is_in_the_hand(tmp_path: Path) -> None:
+    """With the default law the emptied hand lets go; with the release on an emptied hand
+    off (``support_floor_n`` None) it closes on nothing, and that must not count."""
     pulled = replace(EXPERIMENTS["add_weight"], name="pulled_out", script=_pulled_out)
-    outcome = run_experiment(pulled, RunConfig(out_dir=tmp_path, plot=False))
+    closes = ControllerParams(support_floor_n=None)
+    outcome = run_experiment(pulled, RunConfig(out_dir=tmp_path, plot=False, params=closes))
     d = outcome.details
     assert d["mass_steps"] == 3
     closed_on_nothing = sum(d[f"size_after_step{i}_mm"] < d[f"size_before_step{i}_mm"]
                             for i in (1, 2, 3))
     assert closed_on_nothing >= 1  # the grasp did close: on an empty hand
     assert outcome.dropped and d["tightened_steps"] == 0
+    lets_go = run_experiment(pulled, RunConfig(out_dir=tmp_path, plot=False)).details
+    assert lets_go["tightened_steps"] == 0
+    assert all(lets_go[f"size_after_step{i}_mm"] >= lets_go[f"size_before_step{i}_mm"]
+               for i in (1, 2, 3))  # never closed on the empty hand
 
 
 # -- a real hand's run, against the emulator on ptys ----------------------------------------
