@@ -411,6 +411,8 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
         # fingers' own pushes, and answering them early makes the grasp limit-cycle.
         floor_load += params.load_rate_s * (ft_hat - state.tangential_hat_n) / dt
     cap = params.max_normal_n
+    if params.hand_max_normal_n is not None:
+        cap = params.hand_max_normal_n if cap is None else min(cap, params.hand_max_normal_n)
     offset = params.force_offset_n if cap is None \
         else min(params.force_offset_n, params.offset_cap_ratio * cap)
     asked = params.gain * boost * floor_load

@@ -137,6 +137,12 @@ class ControllerParams(BaseModel):
         "above it the grasp opens, the band is capped below the mean at which the "
         "hardest-pressing finger would reach it, and closing slows as that finger nears it "
         "(fragile objects)")
+    hand_max_normal_n: float | None = Field(
+        default=12.0, gt=0.0,
+        description="the hand's own limit on any active finger's normal force, N, kept like "
+        "max_normal_n (the lower of the two applies; None: none): the RH8D's fingers give "
+        "10-15 N at the firmware's default current limit (handsim.model), and squeezing past "
+        "that holds a servo saturated until its overload cut-off trips")
     slip_gain_max: float | None = Field(
         default=4.0, gt=0.0,
         description="the margin G may rise on incipient slip up to this (or gain, if that is "
@@ -209,7 +215,8 @@ class ControllerParams(BaseModel):
                 or self.max_normal_n is not None or self.slip_gain_max is not None
                 or self.load_rate_s > 0.0 or self.carry_angle_rad is not None
                 or self.light_load_n is not None or self.support_floor_n is not None
-                or self.release_min_step_m is not None)
+                or self.release_min_step_m is not None
+                or self.hand_max_normal_n is not None)
 
     @model_validator(mode="after")
     def _check_relations(self) -> ControllerParams:
@@ -263,5 +270,5 @@ EXTENSIONS_OFF: dict[str, object] = {
     "approach_step_m": None, "contact_step_m": None, "max_force_rate_n_per_s": None,
     "max_normal_n": None, "slip_gain_max": None, "load_rate_s": 0.0,
     "light_load_n": None, "support_floor_n": None, "release_min_step_m": None,
-    "force_offset_n": 0.05,
+    "force_offset_n": 0.05, "hand_max_normal_n": None,
 }

@@ -407,3 +407,26 @@ def test_a_fragile_objects_offset_keeps_part_of_its_budget_for_the_load(
     _, free = step(state, _pinch(0.0, squeeze_n),
                    params.model_copy(update={"max_normal_n": None}))
     assert free.f_min_n == offset_n
+
+
+@settings(deadline=None, max_examples=150)
+@given(grasp_types, sequences, st.floats(0.2, 8.0), st.one_of(st.none(), st.floats(0.2, 8.0)))
+def test_the_hands_own_limit_is_kept_like_the_objects_and_the_lower_applies(
+    grasp_type: GraspType, obs: list[Observation], hand_n: float, object_n: float | None
+) -> None:
+    """No closing step once the hardest-pressing active finger is at the lower of the two
+    limits; the hand's alone gives the same commands as an object limit of that value."""
+    params = PARAMS.model_copy(update={"hand_max_normal_n": hand_n, "max_normal_n": object_n})
+    limit = hand_n if object_n is None else min(hand_n, object_n)
+    state = _grasping(grasp_type)
+    for o in obs:
+        new, cmd = step(state, o, params)
+        highest = max(o.normal_n[i] for i in ACTIVE_FINGERS[state.grasp_type])
+        if highest >= limit and cmd.hold is None and new.mode is Mode.GRASP:
+            assert new.grasp_size_m >= state.grasp_size_m
+        state = new
+    if object_n is None:
+        alone = PARAMS.model_copy(update={"max_normal_n": hand_n})
+        same = [c for _, _, c in _run(alone, _grasping(grasp_type), obs)]
+        mine = [c for _, _, c in _run(params, _grasping(grasp_type), obs)]
+        assert [c.grasp_size_m for c in mine] == [c.grasp_size_m for c in same]

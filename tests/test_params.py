@@ -150,6 +150,7 @@ def test_every_default_is_pinned_as_a_literal() -> None:
         "contact_step_m": 0.0005,
         "max_force_rate_n_per_s": 10.0,
         "max_normal_n": None,
+        "hand_max_normal_n": 12.0,
         "slip_gain_max": 4.0,
         "slip_drop_ratio": 0.15,
         "slip_gain_step": 0.25,

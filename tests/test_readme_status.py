@@ -75,7 +75,7 @@ def test_each_figure_comes_from_its_outcome_at_the_printed_precision() -> None:
     assert [i for i, (a, b) in enumerate(zip(base, moved, strict=True)) if a != b] == [3, 6]
     assert "slip 6.0 mm, peak 5.5 N" in moved[3] and moved[3].endswith("| **not met** |")
     assert "78.2 → 78.5 mm, 2 of the 3 lots tightened it" in moved[6]
-    assert "lifted 92 mm, carried 25 cm, slip 0.1 mm, peak 10.7 N, let go 0.26 s" in base[2]
+    assert "lifted 92 mm, carried 25 cm, slip 0.1 mm, peak 10.0 N, let go 0.44 s" in base[2]
 
 
 def test_write_replaces_only_the_table_between_the_markers(tmp_path: Path) -> None:
