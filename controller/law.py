@@ -307,7 +307,8 @@ def step(state: ControllerState, obs: Observation,
 
     state = _after_request(state, obs, params, grasp_type)
     n = len(active)
-    fn = sum(readings[:n]) / n
+    normals = readings[:n]
+    fn = sum(normals) / n
     load_n = math.hypot(*net)
     mode, count, carried = state.mode, state.support_count, state.carried_count
     armed = carried >= params.carry_frames  # carried before this frame
@@ -333,8 +334,7 @@ def step(state: ControllerState, obs: Observation,
         support_n = min(support_n, max(params.support_floor_n, params.support_ratio * ref))
     strong = load_n >= support_n
     if mode is _GRASP:
-        carry_angle = params.support_angle_rad if params.carry_angle_rad is None \
-            else params.carry_angle_rad
+        carry_angle = params.carry_limit_rad
         light_carried = False
         if relative:
             # The filtered load, along gravity: what the hand carries, however light.
@@ -343,7 +343,7 @@ def step(state: ControllerState, obs: Observation,
                 ref = max(ref, carried_n)
                 light_carried = (params.light_load_n is not None
                                  and carried_n >= params.light_load_n
-                                 and min(readings[:n]) >= params.contact_n)
+                                 and min(normals) >= params.contact_n)
         if not armed:
             count = 0
             carrying = (load_n >= params.carry_min_n and angle < carry_angle) or light_carried
@@ -351,7 +351,7 @@ def step(state: ControllerState, obs: Observation,
             armed = carried >= params.carry_frames
         elif strong and angle > params.support_angle_rad:
             count += 1
-        elif params.support_floor_n is not None and max(readings[:n]) < params.contact_n:
+        elif params.support_floor_n is not None and max(normals) < params.contact_n:
             count += 1  # no finger touches: pushed out by the support, taken, or fallen
         else:
             count = 0
@@ -359,7 +359,7 @@ def step(state: ControllerState, obs: Observation,
             mode, count, carried = _RELEASE, 0, 0
 
     if params.extended:
-        return _extended(state, obs, params, readings[:n], fn_hat, ft_hat, net, angle,
+        return _extended(state, obs, params, normals, fn_hat, ft_hat, net, angle,
                          mode, count, carried, armed, load_hat, ref)
 
     change = 0.0
@@ -392,9 +392,7 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
     boost, ref, ready = state.gain_boost, state.slip_ref_n, state.ready_count
     dt = obs.dt_s
     if mode is _GRASP and params.slip_gain_max is not None:
-        carry_angle = params.support_angle_rad if params.carry_angle_rad is None \
-            else params.carry_angle_rad
-        carrying = math.hypot(*net) >= params.carry_min_n and angle < carry_angle
+        carrying = math.hypot(*net) >= params.carry_min_n and angle < params.carry_limit_rad
         if carrying and touching_all and fn_hat < ref * (1.0 - params.slip_drop_ratio):
             # Incipient slip: the squeeze fell while the grasp did not open. Raise the margin,
             # and to at least slip_safety over the friction the pads showed as it began.

@@ -236,6 +236,11 @@ class ControllerParams(BaseModel):
         return f_min, f_min + self.band_n + self.band_ratio * asked
 
     @property
+    def carry_limit_rad(self) -> float:
+        """How far from gravity the load may point and still count as carried, rad."""
+        return self.support_angle_rad if self.carry_angle_rad is None else self.carry_angle_rad
+
+    @property
     def size_range_m(self) -> tuple[float, float]:
         """The grasp-size limits the law clamps to, metres."""
         return self.size_limits_m if self.size_limits_m is not None else DEFAULT_SIZE_LIMITS_M

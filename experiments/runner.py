@@ -72,8 +72,6 @@ OFFER_HEIGHT_M = 0.15
 #: How hard the person holds the offered object beyond carrying its weight, N (gently: it
 #: centres itself in the grasp).
 OFFER_FORCE_N = 1.0
-#: Standard gravity, m/s^2.
-GRAVITY_M_S2 = 9.81
 #: The add-weight experiment's lots: four 5 g coins each, three of them, 2.5 s apart.
 LOT_KG = 4 * objects.COIN_MASS_KG
 LOTS = 3
@@ -193,10 +191,10 @@ class Run:
         """Lower until the controller feels the support (a baseline: until it touches), let go."""
         ctl, rec = self.controller, self.recorder
         self._phase("lower")
-        felt = (lambda: ctl.mode is not Mode.GRASP) if ctl.detects_support() \
-            else rec.touching_support
-        self._lower_until(felt)
-        if ctl.detects_support():
+        feels = ctl.detects_support()
+        self._lower_until((lambda: ctl.mode is not Mode.GRASP) if feels
+                          else rec.touching_support)
+        if feels:
             self.details["support_felt"] = float(self.rig.arm.stopped_by_predicate)
         else:
             self.rig.wait_sim(0.2)
@@ -411,8 +409,7 @@ def _stage(rig: VirtualRig, experiment: Experiment, grasp_type: str) -> GraspPla
     world.reset(position=position, flange_pos=placement.approach_pos,
                 flange_quat=placement.flange_quat, q8=pre)
     if position is not None:
-        weight_n = GRAVITY_M_S2 * world.object_mass()
-        rig.person.offer(position, max_force_n=OFFER_FORCE_N + weight_n)
+        rig.person.offer(position, max_force_n=OFFER_FORCE_N + world.object_weight_n())
     return placement
 
 

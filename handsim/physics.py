@@ -136,6 +136,9 @@ class PhysicsWorld(Protocol):
     def object_mass(self) -> float:
         """The object's mass now, kg."""
         ...
+    def object_weight_n(self) -> float:
+        """The object's weight now, N (its mass under the world's gravity)."""
+        ...
     def add_mass(self, name: str, kg: float) -> None:
         """Add ``kg`` to the object at run time (a coin falls into the cup)."""
         ...

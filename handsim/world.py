@@ -174,6 +174,7 @@ class World:
         self._geom_finger_list: list[int] = self._geom_finger.tolist()
         self._push = np.zeros(3)
         self._hold: tuple[FloatArray, float] | None = None
+        self._gains_of: tuple[float, tuple[float, float, float, float]] | None = None
         self._ramp: _Ramp | None = None  # the actuator targets per step
         self._flange_ramp: _Ramp | None = None  # the flange's position and quaternion per step
         self._flange_rows_of = b""  # the last flange ramp's inputs and rows
@@ -550,6 +551,10 @@ class World:
         """The object's mass now, kg (its catalog mass plus any added)."""
         return float(self.model.body_mass[self._object_body])
 
+    def object_weight_n(self) -> float:
+        """The object's weight now, N (its mass under the world's gravity)."""
+        return self.object_mass() * float(np.linalg.norm(self._gravity))
+
     def add_mass(self, name: str, kg: float) -> None:
         """Add ``kg`` to the object at run time (a coin falls into the cup), inertia scaled."""
         self._check_object(name)
@@ -591,14 +596,19 @@ class World:
 
     def _person_gains(self, mass: float) -> tuple[float, float, float, float]:
         """The person's spring and damper, for the force and the tilt, within the explicit
-        step's stability bound for this object (``_PERSON_STABLE``)."""
+        step's stability bound for this object (``_PERSON_STABLE``); worked out again only
+        when the mass changes (its inertia is scaled with it), not at every step."""
+        if self._gains_of is not None and self._gains_of[0] == mass:
+            return self._gains_of[1]
         dt = float(self.model.opt.timestep)
         inertia = float(self.model.body_inertia[self._object_body].min())
         bound = _PERSON_STABLE
-        return (min(_PERSON_STIFFNESS, bound * mass / (dt * dt)),
-                min(_PERSON_DAMPING, bound * mass / dt),
-                min(_PERSON_TILT_STIFFNESS, bound * inertia / (dt * dt)),
-                min(_PERSON_TILT_DAMPING, bound * inertia / dt))
+        gains = (min(_PERSON_STIFFNESS, bound * mass / (dt * dt)),
+                 min(_PERSON_DAMPING, bound * mass / dt),
+                 min(_PERSON_TILT_STIFFNESS, bound * inertia / (dt * dt)),
+                 min(_PERSON_TILT_DAMPING, bound * inertia / dt))
+        self._gains_of = (mass, gains)
+        return gains
 
     def _apply_person_hold(self, target: list[float], cap: float) -> None:
         """The held object's spring-damper force and upright torque for the coming step.

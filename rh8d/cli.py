@@ -56,8 +56,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         "fault, when any joint reports a hardware fault.",
     )
     _port_options(state)
-    state.add_argument("--side", choices=("right", "left"), default="right",
-                       help="which hand: actuator ids 31-38 (right) or 41-48 (left)")
+    _side_option(state)
     state.set_defaults(handler=_state)
 
     calibrate = commands.add_parser(
@@ -72,8 +71,7 @@ def register(commands: argparse._SubParsersAction[Any]) -> None:
         "written. Torque and current limits are restored when it ends, also on Ctrl-C.",
     )
     _port_options(calibrate)
-    calibrate.add_argument("--side", choices=("right", "left"), default="right",
-                           help="which hand: actuator ids 31-38 (right) or 41-48 (left)")
+    _side_option(calibrate)
     calibrate.add_argument("--out", default="calibration.json", metavar="CAL.json",
                            help="the file to write (default: calibration.json)")
     calibrate.add_argument("--auto", action="store_true",
@@ -105,6 +103,11 @@ def _port_options(parser: argparse.ArgumentParser) -> None:
                         "the 'control:' path that 'rh8d sim' prints")
     parser.add_argument("--baudrate", type=baud_rate, default=1_000_000,
                         help="bus speed, a Dynamixel baud rate (default 1000000)")
+
+
+def _side_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--side", choices=("right", "left"), default="right",
+                        help="which hand: actuator ids 31-38 (right) or 41-48 (left)")
 
 
 def _scan(args: argparse.Namespace) -> int:
