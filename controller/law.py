@@ -156,6 +156,7 @@ class ControllerState(NamedTuple):
     ready_count: int = 0  # frames every active finger has touched with the mean in the band
     load_hat_n: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the summed load, low-passed
     carried_ref_n: float = 0.0  # the most the hand has carried along gravity in this grasp
+    steady_count: int = 0  # carried frames the raw load has kept near its low-pass (relief)
 
     @classmethod
     def initial(
@@ -219,7 +220,7 @@ def _after_request(state: ControllerState, obs: Observation, params: ControllerP
     if obs.request is Request.GRASP:
         return state._replace(mode=Mode.GRASP, support_count=0, carried_count=0,
                        grasp_type=grasp_type, gain_boost=1.0, slip_ref_n=0.0, ready_count=0,
-                       carried_ref_n=0.0)
+                       carried_ref_n=0.0, steady_count=0)
     if obs.request is Request.RELEASE and state.mode is Mode.GRASP:
         return state._replace(mode=Mode.RELEASE, support_count=0)
     return state
@@ -245,6 +246,13 @@ def _net_force_world(normal: list[float], tangential: list[list[float]],
     (h00, h01, h02), (h10, h11, h12), (h20, h21, h22) = hand
     return (h00 * x + h01 * y + h02 * z, h10 * x + h11 * y + h12 * z,
             h20 * x + h21 * y + h22 * z)
+
+
+def _relieved(along_n: float, carried_n: float, push_n: float, ratio: float) -> bool:
+    """The load along gravity ``along_n`` has fallen to ``ratio`` of the most carried
+    ``carried_n``, a fall of at least the push ``push_n`` a release needs: a support (or a
+    person) has taken the weight. A load too light to fall that far never counts."""
+    return along_n <= ratio * carried_n and (1.0 - ratio) * carried_n >= push_n
 
 
 def _without_support_reaction(net: Vector, load_n: float, gravity: Vector) -> float:
@@ -323,7 +331,7 @@ def step(state: ControllerState, obs: Observation,
     f_min, f_max = params.band(ft_hat)
 
     angle = _angle(net, params.gravity_world)
-    load_hat, ref = state.load_hat_n, state.carried_ref_n
+    load_hat, ref, steady = state.load_hat_n, state.carried_ref_n, state.steady_count
     relative = params.light_load_n is not None or params.support_floor_n is not None
     if relative:
         a = params.load_alpha
@@ -336,14 +344,25 @@ def step(state: ControllerState, obs: Observation,
     if mode is _GRASP:
         carry_angle = params.carry_limit_rad
         light_carried = False
+        along_hat = 0.0  # the filtered load's part along gravity
         if relative:
             # The filtered load, along gravity: what the hand carries, however light.
             carried_n = math.hypot(*load_hat)
-            if carried_n > 0.0 and _angle(load_hat, params.gravity_world) < carry_angle:
+            hat_angle = _angle(load_hat, params.gravity_world) if carried_n > 0.0 else math.pi
+            along_hat = carried_n * math.cos(hat_angle)
+            if carried_n > 0.0 and hat_angle < carry_angle:
                 ref = max(ref, carried_n)
                 light_carried = (params.light_load_n is not None
                                  and carried_n >= params.light_load_n
                                  and min(normals) >= params.contact_n)
+        relief = params.relief_ratio
+        if relief is not None and armed and steady < params.carry_frames:
+            # A carry is steady while the low-passed load along gravity is near the most
+            # carried and the raw one near it, within the relief's share of the most carried:
+            # not a grasp chattering on the table.
+            near = (along_hat >= (1.0 - relief) * ref
+                    and abs(load_n * math.cos(angle) - along_hat) <= relief * ref)
+            steady = steady + 1 if near else 0
         if not armed:
             count = 0
             carrying = (load_n >= params.carry_min_n and angle < carry_angle) or light_carried
@@ -353,6 +372,9 @@ def step(state: ControllerState, obs: Observation,
             count += 1
         elif params.support_floor_n is not None and max(normals) < params.contact_n:
             count += 1  # no finger touches: pushed out by the support, taken, or fallen
+        elif relief is not None and steady >= params.carry_frames \
+                and _relieved(along_hat, ref, support_n, relief):
+            count += 1  # after a steady carry, something else carries what the hand carried
         else:
             count = 0
         if count >= params.support_debounce:
@@ -360,7 +382,7 @@ def step(state: ControllerState, obs: Observation,
 
     if params.extended:
         return _extended(state, obs, params, normals, fn_hat, ft_hat, net, angle,
-                         mode, count, carried, armed, load_hat, ref)
+                         mode, count, carried, armed, load_hat, ref, steady)
 
     change = 0.0
     if mode is _GRASP:
@@ -381,7 +403,8 @@ def step(state: ControllerState, obs: Observation,
 def _extended(state: ControllerState, obs: Observation, params: ControllerParams,
               normals: list[float], fn_hat: float, ft_hat: float, net: Vector, angle: float,
               mode: Mode, count: int, carried: int, armed: bool,
-              load_hat: Vector, carried_ref: float) -> tuple[ControllerState, Command]:
+              load_hat: Vector, carried_ref: float,
+              steady: int) -> tuple[ControllerState, Command]:
     """The law with the extensions of :class:`ControllerParams` on (docs/CONTROL_LAW.md).
 
     ``normals`` are the active fingers' raw normal forces; the rest is what :func:`step`
@@ -471,6 +494,6 @@ def _extended(state: ControllerState, obs: Observation, params: ControllerParams
         mode = _OPEN
 
     new = ControllerState(mode, state.grasp_type, size, fn_hat, ft_hat, count, carried,
-                          boost, ref, ready, load_hat, carried_ref)
+                          boost, ref, ready, load_hat, carried_ref, steady)
     return new, Command(size, state.grasp_type, mode, None, fn_hat, ft_hat, f_min, f_max,
                         net, angle, count, armed and mode is _GRASP)

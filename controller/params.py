@@ -185,6 +185,17 @@ class ControllerParams(BaseModel):
         default=0.25, gt=0.0,
         description="the support push a release needs, as a part of the carried load "
         "(see support_floor_n), dimensionless")
+    relief_ratio: float | None = Field(
+        default=0.25, gt=0.0, lt=1.0,
+        description="with the carried-load estimate (light_load_n or support_floor_n), after "
+        "a steady carry (carry_frames frames with the low-passed load along gravity within "
+        "this part of the most carried of it, and the raw load as near the low-pass, so not a "
+        "grasp chattering on the table): a "
+        "frame in which the low-passed load along gravity has fallen to this part of the most "
+        "the hand has carried, a fall of at least the push a release needs, counts towards the "
+        "release, dimensionless (None: only a load pointing away from gravity does, the law "
+        "as before): a support that takes the weight while the pads slide on the object "
+        "leaves the load pointing down, not up")
     release_min_step_m: float | None = Field(
         default=0.0005, gt=0.0,
         description="in RELEASE the grasp opens at least this much per control step, m "
@@ -215,7 +226,7 @@ class ControllerParams(BaseModel):
                 or self.max_normal_n is not None or self.slip_gain_max is not None
                 or self.load_rate_s > 0.0 or self.carry_angle_rad is not None
                 or self.light_load_n is not None or self.support_floor_n is not None
-                or self.release_min_step_m is not None
+                or self.release_min_step_m is not None or self.relief_ratio is not None
                 or self.hand_max_normal_n is not None)
 
     @model_validator(mode="after")
@@ -275,5 +286,6 @@ EXTENSIONS_OFF: dict[str, object] = {
     "approach_step_m": None, "contact_step_m": None, "max_force_rate_n_per_s": None,
     "max_normal_n": None, "slip_gain_max": None, "load_rate_s": 0.0,
     "light_load_n": None, "support_floor_n": None, "release_min_step_m": None,
+    "relief_ratio": None,
     "force_offset_n": 0.05, "hand_max_normal_n": None,
 }

@@ -430,3 +430,76 @@ def test_the_hands_own_limit_is_kept_like_the_objects_and_the_lower_applies(
         same = [c for _, _, c in _run(alone, _grasping(grasp_type), obs)]
         mine = [c for _, _, c in _run(params, _grasping(grasp_type), obs)]
         assert [c.grasp_size_m for c in mine] == [c.grasp_size_m for c in same]
+
+
+RELIEF = RELATIVE.model_copy(update={"relief_ratio": 0.25})
+
+
+def _carried(params: ControllerParams, lift_n: float, frames: int = 100) -> ControllerState:
+    """A pinch that has carried ``lift_n`` for ``frames`` frames (armed, its load known)."""
+    state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.04)
+    for _ in range(frames):
+        state, cmd = step(state, _pinch(lift_n, squeeze_n=2.0), params)
+        assert cmd.mode is Mode.GRASP
+    assert cmd.support_armed
+    return state
+
+
+def test_a_support_that_takes_the_weight_while_the_load_still_points_down_is_felt() -> None:
+    """A 4 N load set down: the table takes it while the sliding pads still feel 0.4 N
+    pulling down (the bottle at friction 0.8 in add_weight). The load never points up, so
+    only the relief counts it: released once the load's low-pass has fallen under a quarter
+    (17 frames at load_alpha 0.1) and the debounce has passed, within half a second; never
+    without it."""
+    for params, released in ((RELIEF, True), (RELATIVE, False)):
+        state = _carried(params, 4.0)
+        modes = []
+        for _ in range(50):
+            state, cmd = step(state, _pinch(0.4, squeeze_n=2.0), params)
+            modes.append(cmd.mode)
+        assert (Mode.RELEASE in modes) is released
+        if released:
+            assert 17 + params.support_debounce - 2 <= modes.index(Mode.RELEASE) <= 24
+
+
+@settings(deadline=None, max_examples=150)
+@given(st.floats(0.2, 6.0), st.lists(st.floats(1.0, 3.0), min_size=1, max_size=60))
+def test_a_load_that_stays_over_its_share_of_the_most_carried_is_never_relief(
+    lift_n: float, factors: list[float]
+) -> None:
+    """Carried at ``lift_n``, then loads between it and three times it (coins falling in, an
+    arm accelerating): the most carried is at most three times ``lift_n``, a quarter of
+    which is under every load, so the relief changes nothing, frame for frame."""
+    with_relief, without = _carried(RELIEF, lift_n), _carried(RELATIVE, lift_n)
+    for factor in factors:
+        with_relief, a = step(with_relief, _pinch(factor * lift_n, squeeze_n=2.0), RELIEF)
+        without, b = step(without, _pinch(factor * lift_n, squeeze_n=2.0), RELATIVE)
+        assert a == b and a.mode is Mode.GRASP
+
+
+@settings(deadline=None, max_examples=150)
+@given(st.floats(0.0, 0.02), st.sampled_from([0.0, 0.005]), st.integers(0, 2**32 - 1))
+def test_a_light_object_set_down_without_a_push_is_not_relief(lift_n: float, noise_n: float,
+                                                               seed: int) -> None:
+    """Up to 2 g carried, steadily or in 5 mN of noise, then nothing carried (set down
+    gently, no push): the fall is under the floor of the push a release needs, so the relief
+    never counts it; a light object is let go by its push (or by leaving the grasp)."""
+    rng = np.random.default_rng(seed)
+    state = ControllerState(Mode.GRASP, GraspType.PINCH, 0.04, carried_count=99)
+    for lift in [lift_n] * 300 + [0.0] * 100:
+        state, cmd = step(state, _pinch(lift, rng=rng, noise_n=noise_n), RELIEF)
+        assert cmd.mode is Mode.GRASP
+
+
+def test_a_grasp_chattering_on_the_table_is_never_relieved() -> None:
+    """Loads jumping between 3 N and 0.5 N frame by frame (a tripod chattering on a chips
+    can at friction 0.8, pressing it into the table) arm the support test but are no steady
+    carry, nor is a calm stretch well under what the chatter's low-pass reached; when the
+    load then falls, the relief does not count it: the same commands as without it."""
+    with_relief = ControllerState(Mode.GRASP, GraspType.PINCH, 0.04)
+    without = with_relief
+    for lift in [3.0, 0.5] * 100 + [1.2] * 60 + [0.3] * 30:
+        with_relief, a = step(with_relief, _pinch(lift, squeeze_n=2.0), RELIEF)
+        without, b = step(without, _pinch(lift, squeeze_n=2.0), RELATIVE)
+        assert a == b and a.mode is Mode.GRASP
+    assert a.support_armed and with_relief.steady_count == 0

@@ -161,6 +161,7 @@ def test_every_default_is_pinned_as_a_literal() -> None:
         "support_floor_n": 0.03,
         "support_ratio": 0.25,
         "release_min_step_m": 0.0005,
+        "relief_ratio": 0.25,
         "offset_cap_ratio": 0.5,
         "ready_frames": 10,
     }
