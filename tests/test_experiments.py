@@ -335,6 +335,20 @@ def test_a_light_object_is_set_down_by_feel_and_let_go(
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize(("friction", "seed"), [(0.8, 0), (1.0, 5)])
+def test_a_heavy_load_taken_on_sliding_pads_is_let_go(
+        tmp_path: Path, friction: float, seed: int) -> None:
+    """The bottle with 180 g of coins taken from below by the person: their hand takes the
+    weight while the pads slide on the bottle, so the load falls but keeps pointing down;
+    the hand lets go where it used to hold on and pull the bottle back as it backed away."""
+    outcome = run_experiment(EXPERIMENTS["add_weight"], RunConfig(
+        out_dir=tmp_path, object="bottle", friction=friction, seed=seed, plot=False,
+        log=False))
+    _held_and_let_go_at_the_support(outcome, lift_mm=50.0)
+    assert outcome.release_delay_s < 0.5
+
+
+@pytest.mark.slow
 def test_an_object_handed_over_is_held_as_the_persons_hand_eases_off(tmp_path: Path) -> None:
     """The chips can (205 g) handed to the hand: the person, who held its weight and 1 N
     more, eases off over half a second, the grip takes the weight as it comes, and the lots
