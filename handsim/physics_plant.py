@@ -58,12 +58,12 @@ class PhysicsPlant:
         self._upper_rad = np.array([j.upper_rad for j in joints])
         self._tick_at_lower = np.array([j.tick_at_lower for j in joints], dtype=np.float64)
         self._rad_per_tick = np.array([j.rad_per_tick for j in joints])
-        self._abs_rad_per_tick = np.abs(self._rad_per_tick)
         self._speed_unit_ticks_s = cal.speed_unit_ticks_s
         # The same numbers as floats, for the readings' per-servo arithmetic.
         self._servo_constants = list(zip(
             self._lower_rad.tolist(), self._upper_rad.tolist(), self._tick_at_lower.tolist(),
             self._rad_per_tick.tolist(), strict=True))
+        self._abs_per_tick: list[float] = np.abs(self._rad_per_tick).tolist()
         self._stall = world.stall_torques()  # the hand's: the same after any world reset
         self._stall_list: list[float] = self._stall.tolist()
         self._commands: list[ServoCommand | None] = [None] * len(ACTUATORS)
@@ -84,22 +84,31 @@ class PhysicsPlant:
             self._planned = False
 
     def _plan_commands(self) -> None:
-        """The commands as arrays: torque on, goal (rad), top setpoint speed (rad/s), effort."""
-        n = len(ACTUATORS)
-        enabled, ticks, top, effort = [False] * n, [0.0] * n, [0.0] * n, [0.0] * n
-        for i, cmd in enumerate(self._commands):
-            if cmd is not None and cmd.torque_enabled:
-                enabled[i] = True
-                ticks[i] = float(cmd.goal_ticks)
-                top[i] = min(cmd.speed_raw * self._speed_unit_ticks_s or math.inf,
-                             NO_LOAD_SPEED_TICKS_S)
-                effort[i] = min(cmd.effort_cap_ma / STALL_CURRENT_MA, 1.0)
+        """The commands per servo: torque on, goal (rad), top setpoint speed (rad/s), effort.
+
+        In floats, servo by servo: the operations numpy did on the arrays, in its order, so
+        the same numbers.
+        """
+        enabled, goal_rad, reach_rad_s, effort = [], [], [], []
+        unit = self._speed_unit_ticks_s
+        for cmd, (lower, _, at_lower, per_tick), abs_per_tick in zip(
+                self._commands, self._servo_constants, self._abs_per_tick, strict=True):
+            if cmd is None or not cmd.torque_enabled:
+                on, ticks, top, fraction = False, 0.0, 0.0, 0.0
+            else:
+                on, ticks = True, float(cmd.goal_ticks)
+                top = min(cmd.speed_raw * unit or math.inf, NO_LOAD_SPEED_TICKS_S)
+                fraction = min(cmd.effort_cap_ma / STALL_CURRENT_MA, 1.0)
+            enabled.append(on)
+            goal_rad.append(lower + (ticks - at_lower) * per_tick)
+            reach_rad_s.append(top * abs_per_tick)
+            effort.append(fraction)
         self._enabled = enabled
-        self._goal_rad: list[float] = (self._lower_rad + (np.array(ticks) - self._tick_at_lower)
-                                       * self._rad_per_tick).tolist()
-        self._reach_rad_s: list[float] = (np.array(top) * self._abs_rad_per_tick).tolist()
-        self._effort = np.array(effort)
-        self._effort_torque = self._effort * self._stall  # the torque limits the efforts ask for
+        self._goal_rad: list[float] = goal_rad
+        self._reach_rad_s: list[float] = reach_rad_s
+        self._effort = effort
+        # The torque limits the efforts ask for.
+        self._effort_torque = [e * stall for e, stall in zip(effort, self._stall_list, strict=True)]
         self._planned = True
 
     def advance(self, dt: float) -> None:
@@ -109,8 +118,8 @@ class PhysicsPlant:
         world = self.world
         position = world.actuator_positions()  # nothing below moves the joints
         setpoint = self._setpoints(dt, position)
-        if self._effort_torque.tolist() != world.actuator_force_limits().tolist():
-            world.set_effort_fractions(self._effort)  # only on a change: it is not free
+        if self._effort_torque != world.actuator_force_limits().tolist():
+            world.set_effort_fractions(np.array(self._effort))  # only on a change: not free
         world.set_actuator_targets(np.array(setpoint), ramp_s=dt)  # a NaN dt: nothing kept
         self._setpoint = setpoint
         self._readings = self._read(dt, position)
@@ -162,8 +171,11 @@ class PhysicsPlant:
         unit = self._speed_unit_ticks_s
         speeds = [v / k[3] / unit for v, k
                   in zip(world.actuator_velocities().tolist(), self._servo_constants, strict=True)]
-        if not all(math.isfinite(p + c + v) for p, c, v  # a NaN or inf in any of them
-                   in zip(positions, currents, speeds, strict=True)):
+        # A NaN or inf in any of them. Their sum is finite only if each one is: the one sum
+        # first, each servo's only when it is not (a finite sum that overflowed).
+        if not math.isfinite(sum(positions) + sum(currents) + sum(speeds)) and not all(
+                math.isfinite(p + c + v)
+                for p, c, v in zip(positions, currents, speeds, strict=True)):
             raise WorldError(f"the physics diverged: positions {position}, speeds "
                              f"{np.array(speeds)}, currents {np.array(currents)} (mA)")
         readings = []

@@ -549,8 +549,7 @@ class ActuatorFirmware(Firmware):
         self._goal = fields["goal_position"].address
         self._error = fields["hardware_error"].address
         self._torque = fields["torque_enable"].address
-        self._current_limit = fields["current_limit"].address
-        self._command_key: tuple[bytearray, int, bytearray] | None = None
+        self._command_values: tuple[int, ...] | None = None
         self._command = ServoCommand(0, 0, False, 0, 0)
         self._settled_reading: ServoReading | None = None
         self._settled_memory = b""
@@ -616,14 +615,12 @@ class ActuatorFirmware(Firmware):
     def command(self) -> ServoCommand:
         """The goal registers for the plant (the same object while they do not change)."""
         with self.registers.lock:
-            mem = self.registers.memory
-            goal, current_limit = self._goal, self._current_limit
-            key = (mem[goal : goal + 6], mem[self._torque], mem[current_limit : current_limit + 2])
-            if key != self._command_key:  # the registers' bytes changed: decode them
-                self._command_key = key
-                goal, speed, torque_limit = _GOAL_BLOCK.unpack_from(mem, goal)
-                self._command = ServoCommand(goal, speed, bool(mem[self._torque]), torque_limit,
-                                             *_U16.unpack_from(mem, current_limit))
+            values = _COMMAND.unpack_from(self.registers.memory)
+            if values != self._command_values:  # the registers changed: a new command
+                self._command_values = values
+                torque, goal, speed, torque_limit, current_limit = values
+                self._command = ServoCommand(goal, speed, bool(torque), torque_limit,
+                                             current_limit)
             return self._command
 
     def update(self, reading: ServoReading, dt: float) -> None:
@@ -652,10 +649,10 @@ class ActuatorFirmware(Firmware):
             mem[a.present_temperature] = temperature if 0 <= temperature <= 255 else \
                 (0 if temperature < 0 else 255)
             mem[a.moving] = speed != 0
-            (torque_limit,) = _U16.unpack_from(mem, a.torque_limit)
-            (current_limit,) = _U16.unpack_from(mem, a.current_limit)
+            (temperature_limit, min_voltage, max_voltage, shutdown, torque_enabled, torque_limit,
+             voltage, overload_threshold, current_limit) = _PROTECTION.unpack_from(mem)
             cap = current_limit * torque_limit / TORQUE_LIMIT_FULL
-            saturated = mem[a.torque_enable] and abs(current) >= _SATURATED * cap
+            saturated = torque_enabled and abs(current) >= _SATURATED * cap
             rate = _OVERLOAD_RISE_PER_S if saturated else -_OVERLOAD_FALL_PER_S
             overload = self._overload + rate * dt  # min(max(x, 0.0), 255.0), NaN and -0.0 kept
             if overload < 0.0:
@@ -665,13 +662,13 @@ class ActuatorFirmware(Firmware):
             self._overload = overload
             mem[a.overload_value] = int(overload)
             faults = 0
-            if self._overload >= mem[a.overload_threshold]:
+            if overload >= overload_threshold:
                 faults |= HardwareFault.OVERLOAD
-            if temperature >= mem[a.temperature_limit]:
+            if temperature >= temperature_limit:
                 faults |= HardwareFault.OVERHEATING
-            if not mem[a.min_voltage_limit] <= mem[a.present_voltage] <= mem[a.max_voltage_limit]:
+            if not min_voltage <= voltage <= max_voltage:
                 faults |= HardwareFault.INPUT_VOLTAGE
-            faults &= mem[a.shutdown]
+            faults &= shutdown
             if faults:
                 self.raise_alert(faults)
             settled = self._overload == 0.0 and not saturated
@@ -680,42 +677,49 @@ class ActuatorFirmware(Firmware):
 
 
 class _Addresses:
-    """Addresses of the registers :meth:`ActuatorFirmware.update` touches every tick."""
+    """Addresses of the registers :meth:`ActuatorFirmware.update` writes every tick."""
 
     def __init__(self, registers: Sequence[Register]) -> None:
         fields = {r.name: r for r in registers}
         for name in ("present_position", "present_current", "present_temperature", "moving",
-                     "torque_limit", "current_limit", "torque_enable", "overload_value",
-                     "overload_threshold", "temperature_limit", "shutdown", "present_voltage",
-                     "min_voltage_limit", "max_voltage_limit"):
+                     "overload_value"):
             setattr(self, name, fields[name].address)
         # The packed layouts below rely on these neighbours and sizes.
         assert fields["present_speed"].address == fields["present_position"].end
-        assert fields["goal_speed"].address == fields["goal_position"].end
-        assert fields["torque_limit"].address == fields["goal_speed"].end
-        assert fields["present_current"].size == fields["current_limit"].size == 2
+        assert fields["present_current"].size == 2
         assert fields["torque_enable"].size == fields["hardware_error"].size == 1
 
     present_position: int
     present_current: int
     present_temperature: int
     moving: int
-    torque_limit: int
-    current_limit: int
-    torque_enable: int
     overload_value: int
-    overload_threshold: int
-    temperature_limit: int
-    shutdown: int
-    present_voltage: int
-    min_voltage_limit: int
-    max_voltage_limit: int
 
 
 _A = _Addresses(ACTUATOR_REGISTERS)
 _PING = int(Instruction.PING)
 _READS = frozenset(map(int, (Instruction.READ, Instruction.SYNC_READ, Instruction.BULK_READ)))
-_U16 = struct.Struct("<H")
 _S16 = struct.Struct("<h")
 _POSITION_SPEED = struct.Struct("<Hh")
-_GOAL_BLOCK = struct.Struct("<HHH")  # goal position, goal speed, torque limit
+
+
+def _gather(registers: Sequence[Register], names: Sequence[str]) -> struct.Struct:
+    """One struct that unpacks the registers ``names``, given in address order, from the start
+    of a control table's memory."""
+    fields = {r.name: r for r in registers}
+    layout, at = "<", 0
+    for name in names:
+        register = fields[name]
+        assert register.address >= at, "names must be in address order, without overlaps"
+        layout += f"{register.address - at}x{_code(register)}"
+        at = register.end
+    return struct.Struct(layout)
+
+
+#: The registers :meth:`ActuatorFirmware.update`'s protection rules read, in one unpack.
+_PROTECTION = _gather(ACTUATOR_REGISTERS, (
+    "temperature_limit", "min_voltage_limit", "max_voltage_limit", "shutdown", "torque_enable",
+    "torque_limit", "present_voltage", "overload_threshold", "current_limit"))
+#: What :meth:`ActuatorFirmware.command` hands the plant, in one unpack.
+_COMMAND = _gather(ACTUATOR_REGISTERS, ("torque_enable", "goal_position", "goal_speed",
+                                        "torque_limit", "current_limit"))
