@@ -106,6 +106,9 @@ class Instruction(IntEnum):
     BULK_WRITE = 0x93
 
 
+_STATUS = int(Instruction.STATUS)  # as an int: an enum member's lookup is not free
+
+
 class StatusError(IntEnum):
     """The low seven bits of a status packet's ERR byte."""
 
@@ -178,25 +181,8 @@ Packet = StatusPacket | InstructionPacket
 Event = StatusPacket | InstructionPacket | Rejected
 
 
-def _make_crc_table() -> tuple[int, ...]:
-    table = []
-    for byte in range(256):
-        crc = byte << 8
-        for _ in range(8):
-            crc = (crc << 1) ^ 0x8005 if crc & 0x8000 else crc << 1
-        table.append(crc & 0xFFFF)
-    return tuple(table)
-
-
-_CRC_TABLE = _make_crc_table()
-# Two bytes a step: the CRC is most of the cost of a packet. A list, not an array: its
-# entries are ints already (an array makes one per lookup), for 2 MiB instead of 128 KiB.
-_CRC_TABLE_16 = [
-    ((_CRC_TABLE[high] << 8) & 0xFFFF) ^ _CRC_TABLE[(_CRC_TABLE[high] >> 8) ^ low]
-    for high in range(256)
-    for low in range(256)
-]
-_CRC_WORDS: dict[int, struct.Struct] = {}  # the big-endian 16-bit words of n bytes, by n
+#: The CRC's polynomial, x^16 + x^15 + x^2 + 1, with its x^16 bit.
+_CRC_POLY = 0x18005
 #: CRCs of the packets seen last: an emulated device checks the very bytes its host's
 #: encoder framed, and the host the device's replies (one computation for the two).
 _CRC_MEMO: dict[bytes, int] = {}
@@ -215,17 +201,44 @@ def crc16(data: bytes | bytearray | memoryview) -> int:
     return crc
 
 
+def _crc_masks(size: int) -> tuple[int, tuple[tuple[int, int], ...]]:
+    """The masks of :func:`_crc16` for messages of up to ``size`` bytes: ``(size, ((mask,
+    bit), ...))``, one pair for each of the CRC's 16 bits.
+
+    Bit ``i`` of a message, counted from its last bit, stands for x^i; its CRC is the
+    message times x^16 modulo the polynomial, so the message's bit i adds x^(i + 16) mod the
+    polynomial (``column`` below) to it. CRC bit j's mask has bit i set where that column has
+    bit j set.
+    """
+    columns = []
+    column = _CRC_POLY ^ 0x10000  # x^16 mod the polynomial
+    for _ in range(8 * size):
+        columns.append(column)
+        column <<= 1
+        if column & 0x10000:
+            column ^= _CRC_POLY
+    columns.reverse()  # the most significant bit first, as int() reads digits
+    return size, tuple((int("".join("1" if c >> j & 1 else "0" for c in columns), 2), 1 << j)
+                       for j in range(16))
+
+
+_crc_parity = _crc_masks(64)  # grown to the longest message seen, in powers of two
+
+
 def _crc16(data: bytes) -> int:
-    size = len(data)
-    words = _CRC_WORDS.get(size)
-    if words is None:
-        words = _CRC_WORDS[size] = struct.Struct(f">{size // 2}H")
+    """The CRC without the memo: the CRC is linear in the message's bits (over GF(2), the
+    initial value 0), so each of its bits is the parity of the message's bits under a mask.
+    Sixteen ANDs and bit counts, whatever the length, instead of a lookup per byte."""
+    global _crc_parity
+    size, masks = _crc_parity
+    if len(data) > size:
+        _crc_parity = _crc_masks(1 << (len(data) - 1).bit_length())
+        size, masks = _crc_parity
+    message = int.from_bytes(data, "big")
     crc = 0
-    table = _CRC_TABLE_16
-    for word in words.unpack_from(data):
-        crc = table[crc ^ word]
-    if size & 1:
-        crc = ((crc << 8) & 0xFFFF) ^ _CRC_TABLE[(crc >> 8) ^ data[-1]]
+    for mask, bit in masks:
+        if (message & mask).bit_count() & 1:
+            crc |= bit
     return crc
 
 
@@ -271,7 +284,7 @@ _CRC = struct.Struct("<H")
 def encode_instruction(id: int, instruction: Instruction, params: bytes = b"") -> bytes:
     """One instruction packet to ``id`` (0..252, or ``BROADCAST_ID``)."""
     _check_id(id, broadcast=True)
-    if not 0 <= instruction <= 0xFF or instruction == Instruction.STATUS:
+    if not 0 <= instruction <= 0xFF or instruction == _STATUS:
         raise ProtocolError(f"instruction {instruction} is not a host instruction")
     return _frame(id, bytes((instruction,)) + params)
 
@@ -281,7 +294,7 @@ def encode_status(id: int, error: int, params: bytes = b"") -> bytes:
     _check_id(id, broadcast=False)
     if not 0 <= error <= 0xFF:
         raise ProtocolError(f"error byte {error} out of range 0..255")
-    return _frame(id, bytes((Instruction.STATUS, error)) + params)
+    return _frame(id, bytes((_STATUS, error)) + params)
 
 
 def encode_ping(id: int) -> bytes:
@@ -520,9 +533,6 @@ def parse_frame(
     if len(body) < 2:
         return RejectReason.BAD_LENGTH
     return StatusPacket(id, body[1], body[2:])
-
-
-_STATUS = int(Instruction.STATUS)
 
 
 def _next_start(buf: bytearray, begin: int, stop: int) -> int:

@@ -97,6 +97,14 @@ def test_crc_matches_bitwise_reference(data: bytes) -> None:
     assert p.crc16(data) == crc16_bitwise(data)
 
 
+@pytest.mark.parametrize("size", [0, 1, 2, 63, 64, 65, 127, 128, 129, 1023, 1024, 1025, 3000])
+def test_crc_of_every_length_its_masks_grow_to(size: int) -> None:
+    """The masks are made for the longest message so far: short ones, then past each size."""
+    data = bytes((i * 37 + size) % 256 for i in range(size))
+    assert p._crc16(data) == crc16_bitwise(data)
+    assert p._crc16(b"\xff" * size) == crc16_bitwise(b"\xff" * size)
+
+
 @settings(max_examples=50)
 @given(st.lists(st.binary(max_size=60), min_size=1, max_size=40), st.integers(1, 8))
 def test_a_remembered_crc_is_the_crc_of_the_same_bytes(blocks: list[bytes], limit: int) -> None:
