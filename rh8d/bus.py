@@ -60,6 +60,7 @@ __all__ = ["DEFAULT_QUARANTINE_S", "Bus", "BusStats", "IdStats", "PingReply", "d
 
 BITS_PER_BYTE = 10  # 8N1
 _COMPILED_LIMIT = 64
+_SYNC_WRITE = Instruction.SYNC_WRITE  # looked up once: an enum member's lookup is not free
 
 
 class PingReply(NamedTuple):
@@ -276,7 +277,7 @@ class Bus:
         if params is None:  # not the usual case: the plain path encodes it or says what is wrong
             data = {id: pack(regs) for id, regs in values.items()}
             return encode_sync_write(block.address, block.length, data)
-        return encode_instruction(BROADCAST_ID, Instruction.SYNC_WRITE, params)
+        return encode_instruction(BROADCAST_ID, _SYNC_WRITE, params)
 
     def _send_unanswered(self, request: bytes) -> None:
         """Send a request nobody replies to (a SYNC_WRITE encoded by this bus)."""

@@ -338,10 +338,9 @@ class Exchanger:
             assert isinstance(packet, RejectReason)
             self._framing_error(id, f"corrupted reply from id {id} ({packet.name}): "
                                 f"{frame.hex(' ')}", frame)
-        code = packet.status_error
-        if code is StatusError.CRC:
-            self._framing_error(id, f"servo {id} received a corrupted request (CRC status)")
-        if code is not None:
+        if packet.error & 0x7F:  # an error code (the alert bit alone is none)
+            if packet.status_error is StatusError.CRC:
+                self._framing_error(id, f"servo {id} received a corrupted request (CRC status)")
             stats.status_errors += 1
             stats.of(id).status_errors += 1
             raise StatusPacketError(id, packet.error)

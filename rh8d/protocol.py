@@ -549,6 +549,10 @@ def _next_start(buf: bytearray, begin: int, stop: int) -> int:
     return stop
 
 
+#: How many feeds a :class:`Decoder` remembers (then it forgets them all and starts again).
+_DECODER_MEMO_LIMIT = 64
+
+
 class Decoder:
     """Turns a byte stream, fed in any chunks, into packets and reports of what it dropped.
 
@@ -568,11 +572,11 @@ class Decoder:
             raise ValueError(f"max_packet_size {max_packet_size} cannot hold any packet")
         self.max_packet_size = max_packet_size
         self._buf = bytearray()
-        # The last feed that began and ended on an empty buffer, and what it gave: an
-        # emulated servo bus hears the same SYNC_WRITE frame after frame (events are frozen).
-        self._last_in = b""
-        self._last_out: tuple[Event, ...] = ()
-        self._last_size = max_packet_size  # the bound that last feed was decoded under
+        # Feeds that began and ended on an empty buffer, and what they gave (events are
+        # frozen): an emulated servo bus hears the same few requests frame after frame, a
+        # SYNC_READ between the SYNC_WRITEs. Only under the bound they were decoded under.
+        self._memo: dict[bytes, tuple[Event, ...]] = {}
+        self._memo_size = max_packet_size
 
     def pending(self) -> int:
         """Bytes held back because they may be the start of a packet still arriving."""
@@ -581,10 +585,15 @@ class Decoder:
     def feed(self, data: bytes) -> list[Event]:
         """Everything ``data`` completes, in stream order; an incomplete packet waits."""
         buf = self._buf
-        if not buf and data == self._last_in and data \
-                and self._last_size == self.max_packet_size:
-            return list(self._last_out)
         empty_before = not buf
+        if empty_before:
+            if self._memo_size != self.max_packet_size:
+                self._memo.clear()
+                self._memo_size = self.max_packet_size
+            data = data if type(data) is bytes else bytes(data)
+            known = self._memo.get(data)
+            if known is not None:
+                return list(known)
         buf += data
         events: list[Event] = []
         pos = 0
@@ -618,7 +627,8 @@ class Decoder:
             events.append(Rejected(reason, bytes(buf[pos:skip])))
             pos = skip
         del buf[:pos]
-        if empty_before and not buf:
-            self._last_in, self._last_out = bytes(data), tuple(events)
-            self._last_size = self.max_packet_size
+        if empty_before and not buf and data:
+            if len(self._memo) >= _DECODER_MEMO_LIMIT:
+                self._memo.clear()
+            self._memo[data] = tuple(events)
         return events

@@ -127,7 +127,7 @@ def test_a_remembered_crc_is_the_crc_of_the_same_bytes(blocks: list[bytes], limi
 @given(st.lists(st.sampled_from([0, 1, 2, 3, 4, 5]), min_size=1, max_size=30),
        st.lists(st.sampled_from([14, 16, 64]), min_size=30, max_size=30))
 def test_a_repeated_feed_decodes_as_the_first(picks: list[int], sizes: list[int]) -> None:
-    """The decoder's memory of its last whole feed: any sequence of whole packets, halves,
+    """The decoder's memory of its whole feeds: any sequence of whole packets, halves,
     garbage and bad CRCs, under a changing size bound, decodes as a decoder that never
     remembers decodes it."""
     packet = p.encode_sync_write(30, 4, {31: b"\x01\x02\x03\x04", 32: b"\x05\x06\x07\x08"})
@@ -136,7 +136,7 @@ def test_a_repeated_feed_decodes_as_the_first(picks: list[int], sizes: list[int]
     remembering, forgetting = Decoder(), Decoder()
     for pick, size in zip(picks, sizes, strict=False):
         remembering.max_packet_size = forgetting.max_packet_size = size
-        forgetting._last_in = b""  # nothing to recognise: every feed decoded afresh
+        forgetting._memo.clear()  # nothing to recognise: every feed decoded afresh
         assert remembering.feed(chunks[pick]) == forgetting.feed(chunks[pick])
         assert remembering.pending() == forgetting.pending()
 

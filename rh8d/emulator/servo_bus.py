@@ -58,11 +58,13 @@ from __future__ import annotations
 
 import logging
 import math
+import operator
 import random
 import threading
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 from rh8d.emulator.firmware import ActuatorFirmware, Firmware, Reply
 from rh8d.protocol import (
@@ -91,6 +93,11 @@ log = logging.getLogger(__name__)
 BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
 _PACKET_OVERHEAD = 10  # header 4, id 1, length 2, instruction 1, CRC 2
 _POLL_S = 0.05  # how often an idle thread checks whether it should stop
+_GOAL_WRITES = operator.attrgetter("goal_writes")
+# The instructions dispatched on every packet, as ints (an enum member's lookup is not free).
+_PING, _SYNC_READ, _SYNC_WRITE, _BULK_READ, _BULK_WRITE = map(int, (
+    Instruction.PING, Instruction.SYNC_READ, Instruction.SYNC_WRITE, Instruction.BULK_READ,
+    Instruction.BULK_WRITE))
 
 
 @dataclass(frozen=True)
@@ -141,6 +148,22 @@ class BusStats:
     duplicated_replies: int = 0
 
 
+_Parsed = TypeVar("_Parsed")
+#: How many parameter blocks' parses :func:`_parsed` keeps (then it forgets them all).
+_PARSED_LIMIT = 64
+
+
+def _parsed(memo: dict[bytes, _Parsed], params: bytes,
+            parse: Callable[[bytes], _Parsed]) -> _Parsed:
+    """``parse(params)``, remembered in ``memo`` (a ProtocolError is raised, never kept)."""
+    parsed = memo.get(params)
+    if parsed is None:
+        if len(memo) >= _PARSED_LIMIT:
+            memo.clear()
+        parsed = memo[params] = parse(params)
+    return parsed
+
+
 class ServoBus:
     """Serves ``devices`` on a new port (``path``) from :meth:`start` until :meth:`close`."""
 
@@ -164,10 +187,10 @@ class ServoBus:
         self._stable_path = stable_path
         self._transport: Transport = transport
         self._decoder = Decoder()  # the in-process line's (the thread keeps its own)
-        # The last SYNC_WRITE's parameters (by identity: the decoder's repeated packet) and
-        # their parse, which only the writes read.
-        self._sync_write_of: bytes | None = None
-        self._sync_write: tuple[int, dict[int, bytes]] = (0, {})
+        # The parses of the SYNC_READ and SYNC_WRITE parameters heard last (read only): the
+        # same requests come frame after frame.
+        self._sync_reads: dict[bytes, tuple[int, int, list[int]]] = {}
+        self._sync_writes: dict[bytes, tuple[int, int, dict[int, bytes]]] = {}
         self._plug_lock = threading.Lock()
         self._endpoint: DeviceEndpoint | None = self._plug_in()
         self._serving = self._endpoint  # where the request being answered came from
@@ -186,6 +209,9 @@ class ServoBus:
     def set_faults(self, faults: Faults) -> None:
         """Inject ``faults`` from the next reply on, their random draws seeded afresh."""
         self.faults = faults
+        # Whether any reply byte or frame may be changed, held back or repeated.
+        self._reply_faults = bool(faults.bit_flip_rate or faults.drop_rate or faults.late_rate
+                                  or faults.duplicate_rate)
         self._rng = random.Random(faults.seed)
         # Its own stream: turning lateness or duplicates on leaves the byte faults' draws as
         # they were for the same seed.
@@ -337,25 +363,21 @@ class ServoBus:
                 return []
             reply = device.execute(inst, params)
             return [(device, self._frame(device, reply))] if device.answers(inst) else []
-        if inst == Instruction.SYNC_READ:
-            address, length, ids = parse_sync_read_params(params)
+        if inst == _SYNC_READ:
+            address, length, ids = _parsed(self._sync_reads, params, parse_sync_read_params)
             return self._reads((id, address, length) for id in ids)
-        if inst == Instruction.BULK_READ:
+        if inst == _BULK_READ:
             return self._reads(parse_bulk_read_params(params))
-        if inst == Instruction.SYNC_WRITE:  # every frame's goals: _writes, inlined
-            if params is self._sync_write_of:  # the decoder's packet again: its parse too
-                address, data_by_id = self._sync_write
-            else:
-                address, _, data_by_id = parse_sync_write_params(params)
-                self._sync_write_of, self._sync_write = params, (address, data_by_id)
+        if inst == _SYNC_WRITE:  # every frame's goals: _writes, inlined
+            address, _, data_by_id = _parsed(self._sync_writes, params, parse_sync_write_params)
             devices, silent = self._devices, self.faults.silent_ids
             for id, data in data_by_id.items():
                 device = devices.get(id)
                 if device is not None and id not in silent and not device.booting:
                     device.write(address, data)
-        elif inst == Instruction.BULK_WRITE:
+        elif inst == _BULK_WRITE:
             self._writes(parse_bulk_write_params(params))
-        elif inst == Instruction.PING:
+        elif inst == _PING:
             return [(d, self._frame(d, d.execute(inst, params))) for d in self._live()]
         else:
             for device in self._live():
@@ -367,7 +389,7 @@ class ServoBus:
         replies = []
         for id, address, length in items:
             device = self._device(id)
-            if device is not None and device.answers(Instruction.SYNC_READ):
+            if device is not None and device.answers(_SYNC_READ):
                 replies.append((device, self._frame(device, device.read(address, length))))
         return replies
 
@@ -378,9 +400,7 @@ class ServoBus:
                 device.write(address, data)
 
     def _count_goal_writes(self) -> None:
-        total = 0
-        for actuator in self._actuators:
-            total += actuator.goal_writes
+        total = sum(map(_GOAL_WRITES, self._actuators))
         if total != self._goal_seen:
             self._goal_seen = total
             with self._goal_lock:
@@ -410,6 +430,10 @@ class ServoBus:
         at = None
         if faults.reply_delay_s:
             at = time.perf_counter() + faults.reply_delay_s * len(replies)
+        if not self._reply_faults:  # each frame as it is, all in one write
+            self._serving.write(b"".join([frame for _, frame in replies]), at=at)
+            self.stats.replies += len(replies)
+            return
         pending = bytearray()
         for _, frame in replies:
             late, copies = self._timing(faults)
