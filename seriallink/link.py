@@ -8,7 +8,8 @@ drop stale input; ``os.write``. Nothing reconfigures the port (pyserial's ``time
 is a ``tcsetattr`` each time), and a read takes every byte that is in, so a burst costs one
 wake-up. Any other port (a pyserial URL such as ``loop://``, an in-process line of
 :mod:`seriallink.memory`) goes through its pyserial methods, its ``timeout`` set to the time
-left before each read, which also takes every byte that came with the first.
+left before each read, which also takes every byte that came with the first; an in-process
+line is first asked for every byte already in, in one call, and waited on only if none is.
 
 Any OS, termios or pyserial error, and a port that reports data to read but yields none (what
 a pulled USB adapter or a closed pty does), raises the family's ``lost`` error with the
@@ -80,6 +81,10 @@ class Link:
         """Every byte that has arrived, waiting until ``deadline`` for one; b"" if none came."""
         self._check()
         try:
+            if self._read_waiting is not None:  # an in-process line: what is in, in one step
+                data = self._read_waiting()
+                if data:
+                    return bytes(data)
             left = max(0.0, deadline - time.monotonic())
             if not self._posix:
                 port = self.port
