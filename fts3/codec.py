@@ -233,15 +233,22 @@ def format_frame(
     if forces.shape != (N_SENSORS, 3):
         raise ValueError(f"forces must have shape ({N_SENSORS}, 3), got {forces.shape}")
     values = forces.ravel().tolist()
-    if math.inf in values or -math.inf in values:  # a third of numpy's isinf().any() here
-        raise ValueError("forces must be finite or NaN (absent)")
-    fields = ["" if v != v else str(round(v * 1000.0)) for v in values]  # v != v: NaN
+    try:  # the usual line, every value finite: round() refuses NaN and the infinities
+        fields = _FIELDS % tuple([round(v * 1000.0) for v in values])
+    except (ValueError, OverflowError):
+        if math.inf in values or -math.inf in values:
+            raise ValueError("forces must be finite or NaN (absent)") from None
+        fields = "".join("," if v != v else f"{round(v * 1000.0)}," for v in values)  # NaN: ""
     if board_time_s is not None:
         if not (math.isfinite(board_time_s) and board_time_s >= 0):
             raise ValueError(f"board time must be finite and >= 0, got {board_time_s}")
         sec, ms = divmod(round(board_time_s * 1000.0), 1000)
-        fields = [str(sec), str(ms), *fields]
-    return ("@," + ",".join(fields) + ",").encode("ascii") + terminator
+        return f"@,{sec},{ms},{fields}".encode("ascii") + terminator
+    return ("@," + fields).encode("ascii") + terminator
+
+
+#: A data line's force fields, each with its comma.
+_FIELDS = "%d," * _N_VALUES
 
 
 def format_text_line(text: str, terminator: bytes = b"\r\n") -> bytes:

@@ -152,6 +152,7 @@ class VirtualFTS3Board:
         self._paused = False
         self._epoch_offset_s = 0.0
         self._tare: FloatArray = np.zeros((N_SENSORS, 3))
+        self._tared = False  # whether any offset of the tare is not 0
         self._manual_uptime_s = 0.0
         self._cut_after: int | None = None
         self.clear_faults()
@@ -281,9 +282,12 @@ class VirtualFTS3Board:
             forces = self._forces_at(board_time)
         else:
             forces = self._last_forces = _per_axis(forces_n, "forces_n")
-        reading = forces + self._bias - self._tare
-        if self._noisy:
-            reading += self._rng.normal(0.0, 1.0, (N_SENSORS, 3)) * self._noise
+        # x - 0.0 is x to the bit: with no tare (the usual case) one operation, not two.
+        reading = forces + self._bias
+        if self._tared:
+            reading -= self._tare
+        if self._noisy:  # standard_normal: the draws of normal(0.0, 1.0), for less
+            reading += self._rng.standard_normal(_SHAPE) * self._noise
         np.minimum(np.maximum(reading, -self._range_n, out=reading), self._range_n, out=reading)
         if not self._all_present:
             reading[self._absent] = np.nan
@@ -411,6 +415,7 @@ class VirtualFTS3Board:
             # called from emit(), on the simulator's thread.
             forces = self._forces_at(self.board_time_s()) if self._paced else self._last_forces
             self._tare = forces + self._bias
+            self._tared = bool(self._tare.any())
         elif name is CommandName.ENABLE_TIME:
             self._timestamps = True
         elif name is CommandName.DISABLE_TIME:

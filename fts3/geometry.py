@@ -76,9 +76,10 @@ class SensorSettings(BaseModel):
         return cls.model_validate_json(Path(path).read_text(encoding="utf-8"))
 
 
-#: Column index and sign arrays (5, 3), and per sensor (column, sign) for pad x, y, z.
+#: Column index and sign arrays (5, 3), per sensor (column, sign) for pad x, y, z, and
+#: whether the sensor frame is the pad frame (every column in place, every sign +1).
 Maps = tuple[npt.NDArray[np.intp], FloatArray,
-             tuple[tuple[int, float, int, float, int, float], ...]]
+             tuple[tuple[int, float, int, float, int, float], ...], bool]
 
 
 @lru_cache(maxsize=32)
@@ -88,7 +89,8 @@ def _equal_maps(settings: SensorSettings) -> Maps:
     columns.flags.writeable = signs.flags.writeable = False
     per_sensor = tuple((c0, float(s0), c1, float(s1), c2, float(s2)) for (c0, c1, c2), (s0, s1, s2)
                        in ((s.columns(), s.signs()) for s in settings.sensors))
-    return columns, signs, per_sensor
+    identity = all(s.columns() == (0, 1, 2) and s.signs() == (1, 1, 1) for s in settings.sensors)
+    return columns, signs, per_sensor, identity
 
 
 _last_maps: tuple[SensorSettings, Maps] | None = None
@@ -128,7 +130,9 @@ def pad_from_sensor(
     frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FloatArray:
     """Forces on each pad in its pad frame, from sensor columns. Axes never mix NaNs."""
-    columns, signs, _ = _maps(settings)
+    columns, signs, _, identity = _maps(settings)
+    if identity:  # the same frame: a copy (a product with +1 changes no bit)
+        return np.array(_forces(frame_or_forces))
     return np.asarray(signs * _forces(frame_or_forces)[_ROWS, columns], dtype=np.float64)
 
 
@@ -136,7 +140,9 @@ def sensor_from_pad(
     forces_pad_n: npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FloatArray:
     """The inverse: what the board reads for given pad-frame forces (for simulators)."""
-    columns, signs, _ = _maps(settings)
+    columns, signs, _, identity = _maps(settings)
+    if identity:
+        return np.array(_forces(forces_pad_n))
     raw = np.empty((N_SENSORS, 3))
     raw[_ROWS, columns] = signs * _forces(forces_pad_n)
     return raw
