@@ -52,7 +52,7 @@ class FingertipReading:
     def __post_init__(self) -> None:
         for name, shape, kind in _FIELDS:
             value = getattr(self, name)
-            if type(value) is np.ndarray and value.dtype == kind and value.shape == shape:
+            if type(value) is np.ndarray and value.dtype is kind and value.shape == shape:
                 continue  # already what it must be (the usual case, cheap to tell)
             array = np.asarray(value, dtype=kind)
             if array.shape != shape:
@@ -75,8 +75,9 @@ class FingertipReading:
                 np.frombuffer(_TANGENTS.pack(*tangential)).reshape(N_FINGERS, 3))
 
 
-_FIELDS = (("normal_n", (N_FINGERS,), np.float64), ("tangential_n", (N_FINGERS, 3), np.float64),
-           ("valid", (N_FINGERS,), np.bool_))
+_FIELDS = (("normal_n", (N_FINGERS,), np.dtype(np.float64)),
+           ("tangential_n", (N_FINGERS, 3), np.dtype(np.float64)),
+           ("valid", (N_FINGERS,), np.dtype(np.bool_)))
 _NAN3 = (math.nan,) * 3
 _NORMALS = struct.Struct(f"{N_FINGERS}d")
 _TANGENTS = struct.Struct(f"{3 * N_FINGERS}d")
@@ -117,10 +118,17 @@ def reading_from_frame(frame: fts3.ForceFrame,
     """An FTS3 frame as a reading: :func:`fts3.decompose` with ``settings``, valid where the
     sensor sent every axis, the board's clock as the sensor's."""
     forces = fts3.decompose(frame, settings)
-    # Valid: no NaN (an axis not sent) in the row; x == x is false only for NaN.
-    valid = np.array([x == x and y == y and z == z for x, y, z in frame.forces_n.tolist()])
+    total = sum(frame.forces_n.ravel().tolist())  # NaN if an axis is NaN (or two infinite)
+    if total == total:
+        valid = _ALL_VALID
+    else:  # valid: no NaN (an axis not sent) in the row; x == x is false only for NaN
+        valid = np.array([x == x and y == y and z == z for x, y, z in frame.forces_n.tolist()])
     return FingertipReading(forces.normal_n, forces.tangential_n, valid, frame.host_time_s,
                             frame.board_time_s)
+
+
+_ALL_VALID = np.ones(N_FINGERS, dtype=np.bool_)
+_ALL_VALID.flags.writeable = False
 
 
 class FTS3Fingertips:
