@@ -232,6 +232,9 @@ class _McapFile:
         self._channels: list[Channel] = []
         self._counts: dict[int, int] = {}  # messages by channel
         self._messages = self._chunks = self._start = self._end = 0
+        # One compressor for every chunk: zstandard.compress's bytes (its level, its frame),
+        # without setting up a context each time.
+        self._compress = zstandard.ZstdCompressor().compress
         stream.write(_MCAP_MAGIC)
         stream.write(_records(Header(profile, library)))
 
@@ -306,7 +309,7 @@ class _McapFile:
             return
         self._chunks += 1
         data = bytes(self._chunk)
-        compressed = zstandard.compress(data)
+        compressed = self._compress(data)
         chunk = Chunk(compression="zstd", data=compressed, message_start_time=self._chunk_start,
                       message_end_time=self._chunk_end, uncompressed_crc=zlib.crc32(data),
                       uncompressed_size=len(data))
