@@ -232,7 +232,7 @@ class _Joint:
 
 _JOINT_HEAD = ('{"timestamp":"@stamp@","parent_frame_id":%s,"child_frame_id":%s,'
                '"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":')
-_ROTATION = '%s%r,"y":%r,"z":%r,"w":%r}}'
+_ROTATION = '%s%s,"y":%s,"z":%s,"w":%s}}'
 _STATE_HEAD = '{"name":%s,"position":'
 
 
@@ -280,11 +280,11 @@ def _arrow(finger: str, normal: float, ty: float, tz: float) -> str:
 
 
 def _object_template(shape: ObjectShape) -> str:
-    """The object's entity with ``%s`` for its timestamp and ``%r``s for its pose (position,
-    then the quaternion x, y, z, w)."""
+    """The object's entity with ``%s`` for its timestamp and for each number of its pose
+    (position, then the quaternion x, y, z, w)."""
     colour = '"color":{"r":0.6,"g":0.6,"b":0.65,"a":0.6}'
-    pose = ('"pose":{"position":{"x":%r,"y":%r,"z":%r},'
-            '"orientation":{"x":%r,"y":%r,"z":%r,"w":%r}}')
+    pose = ('"pose":{"position":{"x":%s,"y":%s,"z":%s},'
+            '"orientation":{"x":%s,"y":%s,"z":%s,"w":%s}}')
     if shape.kind == "box":
         x, y, z = (2 * v for v in shape.size)
         primitive = f'"cubes":[{{{pose},"size":{{"x":{x!r},"y":{y!r},"z":{z!r}}},{colour}}}]'
@@ -299,25 +299,27 @@ def _object_template(shape: ObjectShape) -> str:
             + ',"lifetime":{"sec":0,"nsec":0},"frame_locked":false,' + primitive + "}]}")
 
 
-def _finite(values: Sequence[float]) -> bool:
-    """No NaN or infinity among ``values`` (either makes the sum's difference with itself
-    NaN; so does a sum that overflows, which only sends the values the slow way)."""
-    total = sum(values)
-    return total - total == 0.0
+def _numbers(*values: float) -> list[str]:
+    """Each value as JSON text, NaN and the infinities as null, all in one call of
+    pydantic-core's serializer: the shortest digits that read back to the same float, as
+    repr's, for a fraction of repr's cost (the exponent may be written otherwise)."""
+    text = to_json(values, inf_nan_mode="null").decode()[1:-1]
+    return text.split(",") if text else []
 
 
-_GRASP = ('{"time_s":%r,"mode":"%s","mode_index":%d,"grasp_type":"%s","grasp_size_mm":%r,'
-          '"f_min_n":%r,"f_max_n":%r,"normal_hat_n":%r,"tangential_hat_n":%r,'
+_GRASP = ('{"time_s":%s,"mode":"%s","mode_index":%d,"grasp_type":"%s","grasp_size_mm":%s,'
+          '"f_min_n":%s,"f_max_n":%s,"normal_hat_n":%s,"tangential_hat_n":%s,'
           '"support_count":%d,"held":%s}')
-_FINGERTIPS = ('{"time_s":%r,"fingers":["thumb","index","middle","ring","little"],'
-               '"normal_n":[%r,%r,%r,%r,%r],"tangential_n":[%r,%r,%r,%r,%r],'
-               '"total_normal_n":%r}')
+_FINGERTIPS = ('{"time_s":%s,"fingers":["thumb","index","middle","ring","little"],'
+               '"normal_n":[%s,%s,%s,%s,%s],"tangential_n":[%s,%s,%s,%s,%s],'
+               '"total_normal_n":%s}')
+_MODE_INDEX = {mode: index for index, mode in enumerate(MODES)}
 
 
 _STAMP_MARK = b'"@stamp@"'
 _STAMP = '{"sec":%d,"nsec":%d}'
 _BASE = ('{"transforms":[{"timestamp":%s,"parent_frame_id":"world","child_frame_id":"base",'
-         '"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}]}')
+         '"translation":{"x":%s,"y":%s,"z":%s},"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}]}')
 
 
 class SceneEncoder:
@@ -354,7 +356,7 @@ class SceneEncoder:
         if key == self._q_key:
             return False
         positions = q.tolist()
-        transforms, states = [], []
+        transforms, state_heads, angles = [], [], []
         for joint in self._joints:
             rotation = joint.fixed
             if joint.axis is not None:
@@ -362,8 +364,11 @@ class SceneEncoder:
                 (ax, ay, az), half = joint.axis, theta / 2
                 s = math.sin(half)
                 rotation = _quat_mul(rotation, (ax * s, ay * s, az * s, math.cos(half)))
-                states.append(f"{joint.state_head}{theta!r}}}")
-            transforms.append(_ROTATION % (joint.head, *rotation))
+                state_heads.append(joint.state_head)
+                angles.append(theta)
+            transforms.append(_ROTATION % (joint.head, *_numbers(*rotation)))
+        states = [f"{head}{angle}}}" for head, angle
+                  in zip(state_heads, _numbers(*angles), strict=True)]
         self._q_key = key
         self._joint_text = ('{"transforms":[' + ",".join(transforms) + "]}").encode()
         self._joint_states = ("[" + ",".join(states) + "]").encode()
@@ -387,8 +392,8 @@ class SceneEncoder:
         else:
             x = y = z = 0.0
             qx, qy, qz, qw = matrix_quat(sample.hand_orientation)
-        out.append((TRANSFORMS, (_BASE % (stamp_str, float(x), float(y), float(z), float(qx),
-                                          float(qy), float(qz), float(qw))).encode()))
+        out.append((TRANSFORMS, (_BASE % (stamp_str, *_numbers(
+            float(x), float(y), float(z), float(qx), float(qy), float(qz), float(qw)))).encode()))
         normal = np.asarray(sample.normal_n, dtype=np.float64)
         tangential = np.asarray(sample.tangential_n, dtype=np.float64)
         normals, shear = normal.tolist(), tangential.tolist()
@@ -398,31 +403,24 @@ class SceneEncoder:
             for i, finger in enumerate(FINGERS))
         shears = [math.hypot(t[1], t[2]) for t in shear]
         total = sum(f for f in normals if f == f)
-        tips = (sample.time_s, *normals, *shears, total)
         out += [(FORCES, b'{"entities":[' + entities.encode() + b"]}"),
-                (FINGERTIPS, (_FINGERTIPS % tips).encode() if _finite(tips) else to_json({
-                    "time_s": sample.time_s, "fingers": FINGERS, "normal_n": normals,
-                    "tangential_n": shears, "total_normal_n": total}, inf_nan_mode="null"))]
+                (FINGERTIPS, (_FINGERTIPS % tuple(_numbers(sample.time_s, *normals, *shears,
+                                                           total))).encode())]
         if (truth is not None and truth.object_pos is not None
                 and truth.object_quat is not None and self._object_text is not None):
             (x, y, z), (qw, qx, qy, qz) = truth.object_pos, truth.object_quat
-            out.append((OBJECT, (self._object_text % (
-                stamp_str, float(x), float(y), float(z), float(qx), float(qy), float(qz),
-                float(qw))).encode()))
+            out.append((OBJECT, (self._object_text % (stamp_str, *_numbers(
+                float(x), float(y), float(z), float(qx), float(qy), float(qz), float(qw)))
+            ).encode()))
         cmd = sample.command
         if cmd is not None:
-            values = (sample.time_s, 1000 * cmd.grasp_size_m, cmd.f_min_n, cmd.f_max_n,
-                      cmd.normal_hat_n, cmd.tangential_hat_n)
+            time_s, size_mm, f_min, f_max, normal_hat, tangential_hat = _numbers(
+                sample.time_s, 1000 * cmd.grasp_size_m, cmd.f_min_n, cmd.f_max_n,
+                cmd.normal_hat_n, cmd.tangential_hat_n)
             out.append((GRASP, (_GRASP % (
-                values[0], cmd.mode.value, MODES.index(cmd.mode), cmd.grasp_type.value,
-                *values[1:], cmd.support_count, "true" if cmd.hold is not None else "false"
-            )).encode() if _finite(values) else to_json({
-                "time_s": sample.time_s, "mode": cmd.mode.value,
-                "mode_index": MODES.index(cmd.mode), "grasp_type": cmd.grasp_type.value,
-                "grasp_size_mm": values[1], "f_min_n": cmd.f_min_n, "f_max_n": cmd.f_max_n,
-                "normal_hat_n": cmd.normal_hat_n, "tangential_hat_n": cmd.tangential_hat_n,
-                "support_count": cmd.support_count, "held": cmd.hold is not None},
-                inf_nan_mode="null")))
+                time_s, cmd.mode.value, _MODE_INDEX[cmd.mode], cmd.grasp_type.value, size_mm,
+                f_min, f_max, normal_hat, tangential_hat, cmd.support_count,
+                "true" if cmd.hold is not None else "false")).encode()))
         return out
 
 
