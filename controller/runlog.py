@@ -291,16 +291,19 @@ class _McapFile:
             self._chunk_end = high
         self._messages += len(queued)
         self._chunk_messages += len(queued)
-        chunk, indexes, counts = self._chunk, self._indexes, self._counts
+        indexes, counts = self._indexes, self._counts
         pack, opcode, fields = _MESSAGE.pack, int(Opcode.MESSAGE), _MESSAGE_FIELDS
+        records: list[bytes] = []
+        offset = len(self._chunk)
         for channel, time, data, sequence in queued:
             counts[channel] = counts.get(channel, 0) + 1
             index = indexes.get(channel)
             if index is None:
                 index = indexes[channel] = []
-            index += (time, len(chunk))
-            chunk += pack(opcode, fields + len(data), channel, sequence, time, time)
-            chunk += data
+            index += (time, offset)
+            records += (pack(opcode, fields + len(data), channel, sequence, time, time), data)
+            offset += _MESSAGE.size + len(data)
+        self._chunk += b"".join(records)  # one append (growing it by each record copies it)
         queued.clear()
 
     def _close_chunk(self) -> None:
