@@ -209,14 +209,20 @@ _MESSAGE_FIELDS = _MESSAGE.size - 9  # what a message record holds besides its d
 _INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, entries' length
 
 
+#: zstd level of the run log's chunks: the fastest; a log's repetitive JSON compresses about
+#: as well at it as at the default 3 (mcap.writer.Writer's).
+RUN_LOG_ZSTD_LEVEL = 1
+
+
 class _McapFile:
     """An MCAP writer whose files are ``mcap.writer.Writer``'s, byte for byte, with its
     defaults (zstd chunks of ``chunk_size`` bytes, every index, the statistics, the summary
-    offsets, CRCs, attachments between chunks): every record is written by ``mcap.records``
-    itself except the messages, which are packed here with one ``struct`` call
-    (``Writer.add_message`` takes ten times as long, most of a cycle's log)."""
+    offsets, CRCs, attachments between chunks) when ``zstd_level`` is theirs, 3: every record
+    is written by ``mcap.records`` itself except the messages, which are packed here with one
+    ``struct`` call (``Writer.add_message`` takes ten times as long, most of a cycle's log)."""
 
-    def __init__(self, stream: BinaryIO, chunk_size: int, profile: str, library: str) -> None:
+    def __init__(self, stream: BinaryIO, chunk_size: int, profile: str, library: str,
+                 zstd_level: int = 3) -> None:
         self._stream = stream
         self._chunk_size = chunk_size
         self._chunk = bytearray()  # the open chunk's records, uncompressed
@@ -232,9 +238,9 @@ class _McapFile:
         self._channels: list[Channel] = []
         self._counts: dict[int, int] = {}  # messages by channel
         self._messages = self._chunks = self._start = self._end = 0
-        # One compressor for every chunk: zstandard.compress's bytes (its level, its frame),
+        # One compressor for every chunk: zstandard.compress's bytes at the same level,
         # without setting up a context each time.
-        self._compress = zstandard.ZstdCompressor().compress
+        self._compress = zstandard.ZstdCompressor(level=zstd_level).compress
         stream.write(_MCAP_MAGIC)
         stream.write(_records(Header(profile, library)))
 
@@ -395,7 +401,8 @@ class RunLogWriter:
         """Start a log; ``chunk_bytes`` bounds what a crash can lose (about a second);
         ``urdf``, the hand's URDF text, is attached as ``urdf_name``."""
         self._file: BinaryIO = Path(path).open("wb")  # noqa: SIM115 (closed by close())
-        self._writer = _McapFile(self._file, chunk_bytes, "", "rh8d-sdk controller.runlog")
+        self._writer = _McapFile(self._file, chunk_bytes, "", "rh8d-sdk controller.runlog",
+                                 RUN_LOG_ZSTD_LEVEL)
         schema = self._writer.schema("", "", b"")  # schemaless JSON
         self._channels = {topic: self._writer.channel(topic, "json", schema)
                           for topic in (START, OBSERVATION, COMMAND, CYCLE)}

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import zstandard
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from mcap.records import Chunk
@@ -30,6 +31,7 @@ from controller import (
     step,
 )
 from controller.runlog import (
+    RUN_LOG_ZSTD_LEVEL,
     Run,
     RunLogError,
     RunLogWriter,
@@ -376,3 +378,42 @@ def test_attachments_are_written_as_the_mcap_writer_writes_them(
     mine.finish()
     writer.finish()  # type: ignore[no-untyped-call]
     assert ours.getvalue() == theirs.getvalue()
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(1, 3000),
+       st.lists(st.tuples(st.integers(1, 2), st.integers(0, 2**40), st.binary(max_size=300)),
+                max_size=40))
+def test_the_run_logs_zstd_level_changes_only_the_compressed_bytes(
+    chunk_size: int, messages: list[tuple[int, int, bytes]]
+) -> None:
+    """At the run log's level the file is mcap.Writer's but for the compressed chunk data:
+    the same records, chunks that decompress to the same bytes, the same statistics."""
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    mine = _McapFile(ours, chunk_size, "", "lib", RUN_LOG_ZSTD_LEVEL)
+    writer = Writer(theirs, chunk_size=chunk_size)
+    writer.start(profile="", library="lib")
+    mine.schema("", "", b"")
+    writer.register_schema("", "", b"")
+    for topic in ("/a", "/b"):
+        mine.channel(topic, "json", 1)
+        writer.register_channel(topic, "json", 1)
+    for sequence, (channel, time, data) in enumerate(messages):
+        mine.message(channel, time, data, sequence)
+        writer.add_message(channel, time, data, time, sequence)
+    mine.finish()
+    writer.finish()  # type: ignore[no-untyped-call]
+
+    def records(file: io.BytesIO) -> list[Any]:
+        out: list[Any] = []
+        for record in StreamReader(io.BytesIO(file.getvalue()), emit_chunks=True,
+                                   validate_crcs=True).records:
+            if isinstance(record, Chunk):
+                out.append((zstandard.decompress(record.data,
+                                                 max_output_size=record.uncompressed_size),
+                            record.uncompressed_crc, record.message_start_time,
+                            record.message_end_time))
+            elif type(record).__name__ not in ("ChunkIndex", "Footer", "SummaryOffset"):
+                out.append(record)  # offsets and the summary's CRC follow the chunks' sizes
+        return out
+    assert records(ours) == records(theirs)
