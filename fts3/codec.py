@@ -98,7 +98,8 @@ class LineSplitter:
             if cr >= 0 and start < size and data[start] == 0x0A:  # CRLF
                 start += 1
             self._after_cr = cr >= 0 and start == size
-        self._extend(data[start:], out)
+        if start < size:
+            self._extend(data[start:], out)
         return out
 
     def _extend(self, part: bytes, out: list[bytes | Rejected]) -> None:
@@ -163,6 +164,9 @@ class FrameParser:
         return events
 
     def _classify(self, line: bytes, host_time_s: float, events: list[Event]) -> None:
+        if line[:1] == b"@" and line.find(b"@", 1) < 0:  # a data line alone: the usual case
+            events.append(self._data(line, host_time_s))
+            return
         head, *segments = line.split(b"@")
         if head.strip():
             events.append(_text_event(head))
@@ -177,7 +181,8 @@ class FrameParser:
         match = _DATA_LINE.fullmatch(raw)
         if match is None:
             return Rejected(_diagnose(raw), raw)
-        sec, ms, *fields = match.groups()
+        groups = match.groups()
+        sec, ms, fields = groups[0], groups[1], groups[2:]
         if None in fields:  # an absent axis: NaN
             present = [float(field) for field in fields if field is not None]
             values = [math.nan if field is None else float(field) for field in fields]

@@ -117,10 +117,9 @@ _ROWS = np.arange(N_SENSORS)[:, None]
 
 
 def _forces(frame_or_forces: ForceFrame | npt.ArrayLike) -> FloatArray:
-    forces = (
-        frame_or_forces.forces_n if isinstance(frame_or_forces, ForceFrame) else frame_or_forces
-    )
-    array = np.asarray(forces, dtype=np.float64)
+    if isinstance(frame_or_forces, ForceFrame):  # float64 (5, 3) already
+        return frame_or_forces.forces_n
+    array = np.asarray(frame_or_forces, dtype=np.float64)
     if array.shape != (N_SENSORS, 3):
         raise ValueError(f"forces must have shape ({N_SENSORS}, 3), got {array.shape}")
     return array
@@ -152,15 +151,19 @@ def decompose(
     frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FingertipForces:
     """Normal force (compression positive) and tangential vector (pad frame, x = 0) per pad."""
-    # pad_from_sensor's products, then 0.0 - x and the NaN test, on a frame's 15 Python
-    # floats: the same IEEE operations as numpy's on the arrays, at a third of the cost.
+    # pad_from_sensor's products (none for the identity), then 0.0 - x and the NaN test, on
+    # a frame's 15 Python floats: the same IEEE operations as numpy's on the arrays, at a
+    # third of the cost.
+    _, _, per_sensor, identity = _maps(settings)
+    rows = _forces(frame_or_forces).tolist()
+    if not identity:
+        rows = [[s0 * row[c0], s1 * row[c1], s2 * row[c2]]
+                for (c0, s0, c1, s1, c2, s2), row in zip(per_sensor, rows, strict=True)]
     normal: list[float] = []
     tangential: list[float] = []
     nan = math.nan
-    for (c0, s0, c1, s1, c2, s2), row in zip(_maps(settings)[2],
-                                             _forces(frame_or_forces).tolist(), strict=True):
-        y, z = s1 * row[c1], s2 * row[c2]
-        normal.append(0.0 - s0 * row[c0])
+    for x, y, z in rows:
+        normal.append(0.0 - x)
         tangential += (nan if y != y and z != z else 0.0, y, z)  # y != y: y is NaN
     return FingertipForces.owning(np.frombuffer(_NORMALS.pack(*normal)),
                                   np.frombuffer(_TANGENTS.pack(*tangential)).reshape(N_SENSORS, 3))
