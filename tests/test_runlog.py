@@ -347,6 +347,22 @@ def test_the_log_file_is_what_the_mcap_writer_writes(
     assert ours.getvalue() == theirs.getvalue()
 
 
+def _two_writers(chunk_size: int, zstd_level: int = 3
+                 ) -> tuple[io.BytesIO, io.BytesIO, _McapFile, Writer]:
+    """Our writer and mcap's, each on its own buffer, with the schemaless schema and the
+    channels /a and /b."""
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    mine = _McapFile(ours, chunk_size, "", "lib", zstd_level)
+    writer = Writer(theirs, chunk_size=chunk_size)
+    writer.start(profile="", library="lib")
+    mine.schema("", "", b"")
+    writer.register_schema("", "", b"")
+    for topic in ("/a", "/b"):
+        mine.channel(topic, "json", 1)
+        writer.register_channel(topic, "json", 1)
+    return ours, theirs, mine, writer
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.integers(1, 2000),
        st.lists(st.one_of(
@@ -359,15 +375,7 @@ def test_attachments_are_written_as_the_mcap_writer_writes_them(
 ) -> None:
     """Attachments between the messages (the URDF of a run log) give mcap.Writer's file,
     byte for byte: the records, their index and the statistics' count."""
-    ours, theirs = io.BytesIO(), io.BytesIO()
-    mine = _McapFile(ours, chunk_size, "", "lib")
-    writer = Writer(theirs, chunk_size=chunk_size)
-    writer.start(profile="", library="lib")
-    mine.schema("", "", b"")
-    writer.register_schema("", "", b"")
-    for topic in ("/a", "/b"):
-        mine.channel(topic, "json", 1)
-        writer.register_channel(topic, "json", 1)
+    ours, theirs, mine, writer = _two_writers(chunk_size)
     for sequence, (kind, what, time, data) in enumerate(records):
         if kind == "message":
             mine.message(what, time, data, sequence)
@@ -389,15 +397,7 @@ def test_the_run_logs_zstd_level_changes_only_the_compressed_bytes(
 ) -> None:
     """At the run log's level the file is mcap.Writer's but for the compressed chunk data:
     the same records, chunks that decompress to the same bytes, the same statistics."""
-    ours, theirs = io.BytesIO(), io.BytesIO()
-    mine = _McapFile(ours, chunk_size, "", "lib", RUN_LOG_ZSTD_LEVEL)
-    writer = Writer(theirs, chunk_size=chunk_size)
-    writer.start(profile="", library="lib")
-    mine.schema("", "", b"")
-    writer.register_schema("", "", b"")
-    for topic in ("/a", "/b"):
-        mine.channel(topic, "json", 1)
-        writer.register_channel(topic, "json", 1)
+    ours, theirs, mine, writer = _two_writers(chunk_size, RUN_LOG_ZSTD_LEVEL)
     for sequence, (channel, time, data) in enumerate(messages):
         mine.message(channel, time, data, sequence)
         writer.add_message(channel, time, data, time, sequence)
