@@ -209,14 +209,20 @@ _MESSAGE_FIELDS = _MESSAGE.size - 9  # what a message record holds besides its d
 _INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, entries' length
 
 
+#: zstd level of the run log's chunks: the fastest; a log's repetitive JSON compresses about
+#: as well at it as at the default 3 (mcap.writer.Writer's).
+RUN_LOG_ZSTD_LEVEL = 1
+
+
 class _McapFile:
     """An MCAP writer whose files are ``mcap.writer.Writer``'s, byte for byte, with its
     defaults (zstd chunks of ``chunk_size`` bytes, every index, the statistics, the summary
-    offsets, CRCs, attachments between chunks): every record is written by ``mcap.records``
-    itself except the messages, which are packed here with one ``struct`` call
-    (``Writer.add_message`` takes ten times as long, most of a cycle's log)."""
+    offsets, CRCs, attachments between chunks) when ``zstd_level`` is theirs, 3: every record
+    is written by ``mcap.records`` itself except the messages, which are packed here with one
+    ``struct`` call (``Writer.add_message`` takes ten times as long, most of a cycle's log)."""
 
-    def __init__(self, stream: BinaryIO, chunk_size: int, profile: str, library: str) -> None:
+    def __init__(self, stream: BinaryIO, chunk_size: int, profile: str, library: str,
+                 zstd_level: int = 3) -> None:
         self._stream = stream
         self._chunk_size = chunk_size
         self._chunk = bytearray()  # the open chunk's records, uncompressed
@@ -232,6 +238,9 @@ class _McapFile:
         self._channels: list[Channel] = []
         self._counts: dict[int, int] = {}  # messages by channel
         self._messages = self._chunks = self._start = self._end = 0
+        # One compressor for every chunk: zstandard.compress's bytes at the same level,
+        # without setting up a context each time.
+        self._compress = zstandard.ZstdCompressor(level=zstd_level).compress
         stream.write(_MCAP_MAGIC)
         stream.write(_records(Header(profile, library)))
 
@@ -288,16 +297,19 @@ class _McapFile:
             self._chunk_end = high
         self._messages += len(queued)
         self._chunk_messages += len(queued)
-        chunk, indexes, counts = self._chunk, self._indexes, self._counts
+        indexes, counts = self._indexes, self._counts
         pack, opcode, fields = _MESSAGE.pack, int(Opcode.MESSAGE), _MESSAGE_FIELDS
+        records: list[bytes] = []
+        offset = len(self._chunk)
         for channel, time, data, sequence in queued:
             counts[channel] = counts.get(channel, 0) + 1
             index = indexes.get(channel)
             if index is None:
                 index = indexes[channel] = []
-            index += (time, len(chunk))
-            chunk += pack(opcode, fields + len(data), channel, sequence, time, time)
-            chunk += data
+            index += (time, offset)
+            records += (pack(opcode, fields + len(data), channel, sequence, time, time), data)
+            offset += _MESSAGE.size + len(data)
+        self._chunk += b"".join(records)  # one append (growing it by each record copies it)
         queued.clear()
 
     def _close_chunk(self) -> None:
@@ -306,7 +318,7 @@ class _McapFile:
             return
         self._chunks += 1
         data = bytes(self._chunk)
-        compressed = zstandard.compress(data)
+        compressed = self._compress(data)
         chunk = Chunk(compression="zstd", data=compressed, message_start_time=self._chunk_start,
                       message_end_time=self._chunk_end, uncompressed_crc=zlib.crc32(data),
                       uncompressed_size=len(data))
@@ -389,7 +401,8 @@ class RunLogWriter:
         """Start a log; ``chunk_bytes`` bounds what a crash can lose (about a second);
         ``urdf``, the hand's URDF text, is attached as ``urdf_name``."""
         self._file: BinaryIO = Path(path).open("wb")  # noqa: SIM115 (closed by close())
-        self._writer = _McapFile(self._file, chunk_bytes, "", "rh8d-sdk controller.runlog")
+        self._writer = _McapFile(self._file, chunk_bytes, "", "rh8d-sdk controller.runlog",
+                                 RUN_LOG_ZSTD_LEVEL)
         schema = self._writer.schema("", "", b"")  # schemaless JSON
         self._channels = {topic: self._writer.channel(topic, "json", schema)
                           for topic in (START, OBSERVATION, COMMAND, CYCLE)}

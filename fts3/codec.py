@@ -98,7 +98,8 @@ class LineSplitter:
             if cr >= 0 and start < size and data[start] == 0x0A:  # CRLF
                 start += 1
             self._after_cr = cr >= 0 and start == size
-        self._extend(data[start:], out)
+        if start < size:
+            self._extend(data[start:], out)
         return out
 
     def _extend(self, part: bytes, out: list[bytes | Rejected]) -> None:
@@ -163,6 +164,9 @@ class FrameParser:
         return events
 
     def _classify(self, line: bytes, host_time_s: float, events: list[Event]) -> None:
+        if line[:1] == b"@" and line.find(b"@", 1) < 0:  # a data line alone: the usual case
+            events.append(self._data(line, host_time_s))
+            return
         head, *segments = line.split(b"@")
         if head.strip():
             events.append(_text_event(head))
@@ -177,7 +181,8 @@ class FrameParser:
         match = _DATA_LINE.fullmatch(raw)
         if match is None:
             return Rejected(_diagnose(raw), raw)
-        sec, ms, *fields = match.groups()
+        groups = match.groups()
+        sec, ms, fields = groups[0], groups[1], groups[2:]
         if None in fields:  # an absent axis: NaN
             present = [float(field) for field in fields if field is not None]
             values = [math.nan if field is None else float(field) for field in fields]
@@ -233,15 +238,22 @@ def format_frame(
     if forces.shape != (N_SENSORS, 3):
         raise ValueError(f"forces must have shape ({N_SENSORS}, 3), got {forces.shape}")
     values = forces.ravel().tolist()
-    if math.inf in values or -math.inf in values:  # a third of numpy's isinf().any() here
-        raise ValueError("forces must be finite or NaN (absent)")
-    fields = ["" if v != v else str(round(v * 1000.0)) for v in values]  # v != v: NaN
+    try:  # the usual line, every value finite: round() refuses NaN and the infinities
+        fields = _FIELDS % tuple([round(v * 1000.0) for v in values])
+    except (ValueError, OverflowError):
+        if math.inf in values or -math.inf in values:
+            raise ValueError("forces must be finite or NaN (absent)") from None
+        fields = "".join("," if v != v else f"{round(v * 1000.0)}," for v in values)  # NaN: ""
     if board_time_s is not None:
         if not (math.isfinite(board_time_s) and board_time_s >= 0):
             raise ValueError(f"board time must be finite and >= 0, got {board_time_s}")
         sec, ms = divmod(round(board_time_s * 1000.0), 1000)
-        fields = [str(sec), str(ms), *fields]
-    return ("@," + ",".join(fields) + ",").encode("ascii") + terminator
+        return f"@,{sec},{ms},{fields}".encode("ascii") + terminator
+    return ("@," + fields).encode("ascii") + terminator
+
+
+#: A data line's force fields, each with its comma.
+_FIELDS = "%d," * _N_VALUES
 
 
 def format_text_line(text: str, terminator: bytes = b"\r\n") -> bytes:

@@ -76,9 +76,10 @@ class SensorSettings(BaseModel):
         return cls.model_validate_json(Path(path).read_text(encoding="utf-8"))
 
 
-#: Column index and sign arrays (5, 3), and per sensor (column, sign) for pad x, y, z.
+#: Column index and sign arrays (5, 3), per sensor (column, sign) for pad x, y, z, and
+#: whether the sensor frame is the pad frame (every column in place, every sign +1).
 Maps = tuple[npt.NDArray[np.intp], FloatArray,
-             tuple[tuple[int, float, int, float, int, float], ...]]
+             tuple[tuple[int, float, int, float, int, float], ...], bool]
 
 
 @lru_cache(maxsize=32)
@@ -88,7 +89,8 @@ def _equal_maps(settings: SensorSettings) -> Maps:
     columns.flags.writeable = signs.flags.writeable = False
     per_sensor = tuple((c0, float(s0), c1, float(s1), c2, float(s2)) for (c0, c1, c2), (s0, s1, s2)
                        in ((s.columns(), s.signs()) for s in settings.sensors))
-    return columns, signs, per_sensor
+    identity = all(s.columns() == (0, 1, 2) and s.signs() == (1, 1, 1) for s in settings.sensors)
+    return columns, signs, per_sensor, identity
 
 
 _last_maps: tuple[SensorSettings, Maps] | None = None
@@ -115,10 +117,9 @@ _ROWS = np.arange(N_SENSORS)[:, None]
 
 
 def _forces(frame_or_forces: ForceFrame | npt.ArrayLike) -> FloatArray:
-    forces = (
-        frame_or_forces.forces_n if isinstance(frame_or_forces, ForceFrame) else frame_or_forces
-    )
-    array = np.asarray(forces, dtype=np.float64)
+    if isinstance(frame_or_forces, ForceFrame):  # float64 (5, 3) already
+        return frame_or_forces.forces_n
+    array = np.asarray(frame_or_forces, dtype=np.float64)
     if array.shape != (N_SENSORS, 3):
         raise ValueError(f"forces must have shape ({N_SENSORS}, 3), got {array.shape}")
     return array
@@ -128,7 +129,9 @@ def pad_from_sensor(
     frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FloatArray:
     """Forces on each pad in its pad frame, from sensor columns. Axes never mix NaNs."""
-    columns, signs, _ = _maps(settings)
+    columns, signs, _, identity = _maps(settings)
+    if identity:  # the same frame: a copy (a product with +1 changes no bit)
+        return np.array(_forces(frame_or_forces))
     return np.asarray(signs * _forces(frame_or_forces)[_ROWS, columns], dtype=np.float64)
 
 
@@ -136,7 +139,9 @@ def sensor_from_pad(
     forces_pad_n: npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FloatArray:
     """The inverse: what the board reads for given pad-frame forces (for simulators)."""
-    columns, signs, _ = _maps(settings)
+    columns, signs, _, identity = _maps(settings)
+    if identity:
+        return np.array(_forces(forces_pad_n))
     raw = np.empty((N_SENSORS, 3))
     raw[_ROWS, columns] = signs * _forces(forces_pad_n)
     return raw
@@ -146,15 +151,19 @@ def decompose(
     frame_or_forces: ForceFrame | npt.ArrayLike, settings: SensorSettings = DEFAULT_SETTINGS
 ) -> FingertipForces:
     """Normal force (compression positive) and tangential vector (pad frame, x = 0) per pad."""
-    # pad_from_sensor's products, then 0.0 - x and the NaN test, on a frame's 15 Python
-    # floats: the same IEEE operations as numpy's on the arrays, at a third of the cost.
+    # pad_from_sensor's products (none for the identity), then 0.0 - x and the NaN test, on
+    # a frame's 15 Python floats: the same IEEE operations as numpy's on the arrays, at a
+    # third of the cost.
+    _, _, per_sensor, identity = _maps(settings)
+    rows = _forces(frame_or_forces).tolist()
+    if not identity:
+        rows = [[s0 * row[c0], s1 * row[c1], s2 * row[c2]]
+                for (c0, s0, c1, s1, c2, s2), row in zip(per_sensor, rows, strict=True)]
     normal: list[float] = []
     tangential: list[float] = []
     nan = math.nan
-    for (c0, s0, c1, s1, c2, s2), row in zip(_maps(settings)[2],
-                                             _forces(frame_or_forces).tolist(), strict=True):
-        y, z = s1 * row[c1], s2 * row[c2]
-        normal.append(0.0 - s0 * row[c0])
+    for x, y, z in rows:
+        normal.append(0.0 - x)
         tangential += (nan if y != y and z != z else 0.0, y, z)  # y != y: y is NaN
     return FingertipForces.owning(np.frombuffer(_NORMALS.pack(*normal)),
                                   np.frombuffer(_TANGENTS.pack(*tangential)).reshape(N_SENSORS, 3))
