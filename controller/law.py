@@ -155,8 +155,8 @@ class ControllerState(NamedTuple):
     slip_ref_n: float = 0.0  # the filtered normal force a fall is measured from
     ready_count: int = 0  # frames every active finger has touched with the mean in the band
     load_hat_n: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the summed load, low-passed
-    carried_ref_n: float = 0.0  # the most the hand has carried along gravity in this grasp
-    steady_count: int = 0  # carried frames the raw load has kept near its low-pass (relief)
+    carried_ref_n: float = 0.0  # the largest low-passed load carried (within the carry angle)
+    steady_count: int = 0  # steady carried frames in this grasp (relief; kept at carry_frames)
 
     @classmethod
     def initial(
@@ -359,7 +359,8 @@ def step(state: ControllerState, obs: Observation,
         if relief is not None and armed and steady < params.carry_frames:
             # A carry is steady while the low-passed load along gravity is near the most
             # carried and the raw one near it, within the relief's share of the most carried:
-            # not a grasp chattering on the table.
+            # not a grasp chattering on the table. Steady for carry_frames frames, the grasp
+            # has carried the object, and stays counted so until the next grasp.
             near = (along_hat >= (1.0 - relief) * ref
                     and abs(load_n * math.cos(angle) - along_hat) <= relief * ref)
             steady = steady + 1 if near else 0
@@ -374,7 +375,7 @@ def step(state: ControllerState, obs: Observation,
             count += 1  # no finger touches: pushed out by the support, taken, or fallen
         elif relief is not None and steady >= params.carry_frames \
                 and _relieved(along_hat, ref, support_n, relief):
-            count += 1  # after a steady carry, something else carries what the hand carried
+            count += 1  # carried once, and something else now carries what the hand carried
         else:
             count = 0
         if count >= params.support_debounce:

@@ -10,6 +10,7 @@ import pytest
 from handsim import VirtualHand
 from rh8d import protocol as p
 from rh8d.control_table import ACTUATOR_STATE_BLOCK
+from rh8d.emulator.servo_bus import Faults
 from rh8d.protocol import Decoder
 from seriallink.memory import MemoryPort
 from seriallink.port import open_port
@@ -59,7 +60,9 @@ def test_repeated_requests_get_the_replies_of_fresh_ones(
     """The remembered parses of SYNC_READ and SYNC_WRITE, and the one write of clean replies,
     against a bus that forgets every parse and writes its replies through the faults' path."""
     short, long = hands
-    long._bus._reply_faults = True  # every reply through _timing and _corrupt (no fault on)
+    # Every reply through _timing and _corrupt: a late reply that is never late.
+    long._bus.set_faults(Faults(late_rate=1.0, late_s=0.0))
+    assert long._bus.faults.alters_replies and not short._bus.faults.alters_replies
     ports = [host(hand) for hand in hands]
     try:
         for frame in range(12):
@@ -73,6 +76,8 @@ def test_repeated_requests_get_the_replies_of_fresh_ones(
             short.advance(0.01)
             long.advance(0.01)
         assert short.goal_writes == long.goal_writes == 12
+        # The shortcuts were taken: the short bus kept its parses and its decoder its feeds.
+        assert short._bus._sync_reads and short._bus._sync_writes and short._bus._decoder._memo
     finally:
         for port in ports:
             port.close()

@@ -503,3 +503,18 @@ def test_a_grasp_chattering_on_the_table_is_never_relieved() -> None:
         without, b = step(without, _pinch(lift, squeeze_n=2.0), RELATIVE)
         assert a == b and a.mode is Mode.GRASP
     assert a.support_armed and with_relief.steady_count == 0
+
+
+@settings(deadline=None, max_examples=150)
+@given(st.floats(0.2, 6.0), st.floats(0.0, 1.0), st.integers(1, 16), st.floats(0.3, 1.0))
+def test_a_short_dip_or_a_lasting_part_of_the_load_is_never_relief(
+    lift_n: float, depth: float, frames: int, kept: float
+) -> None:
+    """After a steady carry: the load dipping to any part of it for up to 16 frames (an arm
+    that decelerates, a bump) and coming back, or 0.3 of it or more for good, never releases;
+    the low-pass takes about 14 frames to fall under a quarter even to nothing."""
+    state = _carried(RELIEF, lift_n)
+    assert state.steady_count >= RELIEF.carry_frames
+    for lift in [depth * lift_n] * frames + [lift_n] * 60 + [kept * lift_n] * 200:
+        state, cmd = step(state, _pinch(lift, squeeze_n=2.0), RELIEF)
+        assert cmd.mode is Mode.GRASP

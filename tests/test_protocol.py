@@ -103,6 +103,8 @@ def test_crc_of_every_length_its_masks_grow_to(size: int) -> None:
     data = bytes((i * 37 + size) % 256 for i in range(size))
     assert p._crc16(data) == crc16_bitwise(data)
     assert p._crc16(b"\xff" * size) == crc16_bitwise(b"\xff" * size)
+    short = data[:size // 3]  # a shorter message after the masks have grown
+    assert p._crc16(short) == crc16_bitwise(short)
 
 
 @settings(max_examples=50)

@@ -62,8 +62,9 @@ import operator
 import random
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import TypeVar
 
 from rh8d.emulator.firmware import ActuatorFirmware, Firmware, Reply
@@ -131,6 +132,12 @@ class Faults:
                                  f"got {delay!r}")
         object.__setattr__(self, "silent_ids", frozenset(self.silent_ids))
 
+    @property
+    def alters_replies(self) -> bool:
+        """Whether a reply byte or frame may be changed, held back or repeated."""
+        return bool(self.bit_flip_rate or self.drop_rate or self.late_rate
+                    or self.duplicate_rate)
+
 
 NO_FAULTS = Faults()
 
@@ -164,6 +171,18 @@ def _parsed(memo: dict[bytes, _Parsed], params: bytes,
     return parsed
 
 
+def _sync_read_params(params: bytes) -> tuple[int, int, tuple[int, ...]]:
+    """``parse_sync_read_params`` with the ids as a tuple: a parse kept in a memo is shared."""
+    address, length, ids = parse_sync_read_params(params)
+    return address, length, tuple(ids)
+
+
+def _sync_write_params(params: bytes) -> tuple[int, int, Mapping[int, bytes]]:
+    """``parse_sync_write_params`` with the data read-only: a parse kept in a memo is shared."""
+    address, length, data_by_id = parse_sync_write_params(params)
+    return address, length, MappingProxyType(data_by_id)
+
+
 class ServoBus:
     """Serves ``devices`` on a new port (``path``) from :meth:`start` until :meth:`close`."""
 
@@ -189,8 +208,8 @@ class ServoBus:
         self._decoder = Decoder()  # the in-process line's (the thread keeps its own)
         # The parses of the SYNC_READ and SYNC_WRITE parameters heard last (read only): the
         # same requests come frame after frame.
-        self._sync_reads: dict[bytes, tuple[int, int, list[int]]] = {}
-        self._sync_writes: dict[bytes, tuple[int, int, dict[int, bytes]]] = {}
+        self._sync_reads: dict[bytes, tuple[int, int, tuple[int, ...]]] = {}
+        self._sync_writes: dict[bytes, tuple[int, int, Mapping[int, bytes]]] = {}
         self._plug_lock = threading.Lock()
         self._endpoint: DeviceEndpoint | None = self._plug_in()
         self._serving = self._endpoint  # where the request being answered came from
@@ -209,9 +228,6 @@ class ServoBus:
     def set_faults(self, faults: Faults) -> None:
         """Inject ``faults`` from the next reply on, their random draws seeded afresh."""
         self.faults = faults
-        # Whether any reply byte or frame may be changed, held back or repeated.
-        self._reply_faults = bool(faults.bit_flip_rate or faults.drop_rate or faults.late_rate
-                                  or faults.duplicate_rate)
         self._rng = random.Random(faults.seed)
         # Its own stream: turning lateness or duplicates on leaves the byte faults' draws as
         # they were for the same seed.
@@ -364,12 +380,12 @@ class ServoBus:
             reply = device.execute(inst, params)
             return [(device, self._frame(device, reply))] if device.answers(inst) else []
         if inst == _SYNC_READ:
-            address, length, ids = _parsed(self._sync_reads, params, parse_sync_read_params)
+            address, length, ids = _parsed(self._sync_reads, params, _sync_read_params)
             return self._reads((id, address, length) for id in ids)
         if inst == _BULK_READ:
             return self._reads(parse_bulk_read_params(params))
         if inst == _SYNC_WRITE:  # every frame's goals: _writes, inlined
-            address, _, data_by_id = _parsed(self._sync_writes, params, parse_sync_write_params)
+            address, _, data_by_id = _parsed(self._sync_writes, params, _sync_write_params)
             devices, silent = self._devices, self.faults.silent_ids
             for id, data in data_by_id.items():
                 device = devices.get(id)
@@ -430,7 +446,7 @@ class ServoBus:
         at = None
         if faults.reply_delay_s:
             at = time.perf_counter() + faults.reply_delay_s * len(replies)
-        if not self._reply_faults:  # each frame as it is, all in one write
+        if not faults.alters_replies:  # each frame as it is, all in one write
             self._serving.write(b"".join([frame for _, frame in replies]), at=at)
             self.stats.replies += len(replies)
             return
