@@ -36,6 +36,7 @@ from rh8d.description import device_name
 from rh8d.errors import LINK_ERRORS, BusError, BusTimeoutError, HardwareAlert, LinkLostError
 from rh8d.exchange import DEFAULT_QUARANTINE_S, BusStats, Exchanger, IdStats, Into, Reask
 from rh8d.latency import check_latency
+from rh8d.memo import remembered
 from rh8d.protocol import (
     BROADCAST_ID,
     PROTOCOL_VERSION,
@@ -243,17 +244,10 @@ class Bus:
         every cycle).
         """
         block, extract, _, _ = self._codec(registers)
-        key = (tuple(ids), block.address, block.length)
-        planned = self._sync_reads.get(key)
-        if planned is None:  # the same read every cycle: encoded once
-            if len(self._sync_reads) >= _COMPILED_LIMIT:
-                self._sync_reads.clear()
-            planned = self._sync_reads[key] = (
-                encode_sync_read(ids, block.address, block.length),
-                tuple((id, block.length) for id in ids),
-                partial(_reask_sync_read, block.address, block.length),
-            )
-        request, replies, reask = planned
+        # The same read every cycle: encoded once.
+        request, replies, reask = remembered(
+            self._sync_reads, (tuple(ids), block.address, block.length), _plan_sync_read,
+            _COMPILED_LIMIT)
         values: dict[int, dict[str, int]] = {}
         self._transact(request, replies, alerts=alerts, into=(values, extract), reask=reask)
         return values
@@ -362,6 +356,16 @@ class Bus:
         request = encode_read(id, register.address, register.size)
         (packet,) = self._exchanger.run(request, [(id, register.size)])
         return packet.params[0]
+
+
+def _plan_sync_read(key: tuple[tuple[int, ...], int, int]
+                    ) -> tuple[bytes, tuple[tuple[int, int], ...], Reask]:
+    """For the devices ``ids`` and the block at ``address`` of ``length`` bytes (``key``): the
+    SYNC_READ, the replies it asks for, and how to ask again those that did not come."""
+    ids, address, length = key
+    return (encode_sync_read(ids, address, length), tuple((id, length) for id in ids),
+            partial(_reask_sync_read, address, length))
+
 
 def _reask_sync_read(address: int, length: int, replies: Sequence[tuple[int, int]]) -> bytes:
     """A SYNC_READ of the block at ``address`` for the devices of ``replies`` only."""

@@ -22,6 +22,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum, IntEnum
 
+from rh8d.memo import remembered
+
 PROTOCOL_VERSION = 2.0
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST_ID = 0xFE
@@ -192,13 +194,7 @@ _CRC_MEMO_LIMIT = 256
 def crc16(data: bytes | bytearray | memoryview) -> int:
     """CRC-16 of Protocol 2.0: polynomial 0x8005, initial value 0, not reflected."""
     key = data if type(data) is bytes else bytes(data)
-    crc = _CRC_MEMO.get(key)
-    if crc is None:
-        crc = _crc16(key)
-        if len(_CRC_MEMO) >= _CRC_MEMO_LIMIT:
-            _CRC_MEMO.clear()
-        _CRC_MEMO[key] = crc
-    return crc
+    return remembered(_CRC_MEMO, key, _crc16, _CRC_MEMO_LIMIT)
 
 
 def _crc_masks(size: int) -> tuple[int, tuple[tuple[int, int], ...]]:

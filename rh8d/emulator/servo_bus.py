@@ -62,12 +62,12 @@ import operator
 import random
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import TypeVar
 
 from rh8d.emulator.firmware import ActuatorFirmware, Firmware, Reply
+from rh8d.memo import remembered
 from rh8d.protocol import (
     BROADCAST_ID,
     Decoder,
@@ -155,20 +155,8 @@ class BusStats:
     duplicated_replies: int = 0
 
 
-_Parsed = TypeVar("_Parsed")
-#: How many parameter blocks' parses :func:`_parsed` keeps (then it forgets them all).
+#: How many parameter blocks' parses a bus keeps of each kind (then it forgets them all).
 _PARSED_LIMIT = 64
-
-
-def _parsed(memo: dict[bytes, _Parsed], params: bytes,
-            parse: Callable[[bytes], _Parsed]) -> _Parsed:
-    """``parse(params)``, remembered in ``memo`` (a ProtocolError is raised, never kept)."""
-    parsed = memo.get(params)
-    if parsed is None:
-        if len(memo) >= _PARSED_LIMIT:
-            memo.clear()
-        parsed = memo[params] = parse(params)
-    return parsed
 
 
 def _sync_read_params(params: bytes) -> tuple[int, int, tuple[int, ...]]:
@@ -380,12 +368,14 @@ class ServoBus:
             reply = device.execute(inst, params)
             return [(device, self._frame(device, reply))] if device.answers(inst) else []
         if inst == _SYNC_READ:
-            address, length, ids = _parsed(self._sync_reads, params, _sync_read_params)
+            address, length, ids = remembered(self._sync_reads, params, _sync_read_params,
+                                              _PARSED_LIMIT)
             return self._reads((id, address, length) for id in ids)
         if inst == _BULK_READ:
             return self._reads(parse_bulk_read_params(params))
         if inst == _SYNC_WRITE:  # every frame's goals: _writes, inlined
-            address, _, data_by_id = _parsed(self._sync_writes, params, _sync_write_params)
+            address, _, data_by_id = remembered(self._sync_writes, params, _sync_write_params,
+                                                _PARSED_LIMIT)
             devices, silent = self._devices, self.faults.silent_ids
             for id, data in data_by_id.items():
                 device = devices.get(id)
