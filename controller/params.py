@@ -190,12 +190,11 @@ class ControllerParams(BaseModel):
         description="with the carried-load estimate (light_load_n or support_floor_n), after "
         "a steady carry (carry_frames frames with the low-passed load along gravity within "
         "this part of the most carried of it, and the raw load as near the low-pass, so not a "
-        "grasp chattering on the table): a "
-        "frame in which the low-passed load along gravity has fallen to this part of the most "
-        "the hand has carried, a fall of at least the push a release needs, counts towards the "
-        "release, dimensionless (None: only a load pointing away from gravity does, the law "
-        "as before): a support that takes the weight while the pads slide on the object "
-        "leaves the load pointing down, not up")
+        "grasp chattering on the table): a frame in which the low-passed load along gravity "
+        "has fallen to this part of the most the hand has carried, a fall of at least the "
+        "push a release needs, counts towards the release, dimensionless (None: only a load "
+        "pointing away from gravity does, the law as before): a support that takes the "
+        "weight while the pads slide on the object leaves the load pointing down, not up")
     release_min_step_m: float | None = Field(
         default=0.0005, gt=0.0,
         description="in RELEASE the grasp opens at least this much per control step, m "
