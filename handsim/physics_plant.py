@@ -54,18 +54,15 @@ class PhysicsPlant:
         self.world = world
         cal = calibration or Calibration.model_validate({})
         joints = [cal.joints[name] for name in ACTUATORS]
-        self._lower_rad = np.array([j.lower_rad for j in joints])
-        self._upper_rad = np.array([j.upper_rad for j in joints])
-        self._tick_at_lower = np.array([j.tick_at_lower for j in joints], dtype=np.float64)
-        self._rad_per_tick = np.array([j.rad_per_tick for j in joints])
         self._speed_unit_ticks_s = cal.speed_unit_ticks_s
-        # The same numbers as floats, for the readings' per-servo arithmetic.
-        self._servo_constants = list(zip(
-            self._lower_rad.tolist(), self._upper_rad.tolist(), self._tick_at_lower.tolist(),
-            self._rad_per_tick.tolist(), strict=True))
-        self._abs_per_tick: list[float] = np.abs(self._rad_per_tick).tolist()
-        self._stall = world.stall_torques()  # the hand's: the same after any world reset
-        self._stall_list: list[float] = self._stall.tolist()
+        # Per servo, as floats for the per-servo arithmetic: (lower rad, upper rad, tick at
+        # lower, rad per tick), and the size of its rad per tick.
+        self._servo_constants = [
+            (float(j.lower_rad), float(j.upper_rad), float(j.tick_at_lower), float(j.rad_per_tick))
+            for j in joints]
+        self._abs_per_tick = [abs(per_tick) for *_, per_tick in self._servo_constants]
+        # The hand's stall torques: the same after any world reset.
+        self._stall_list: list[float] = world.stall_torques().tolist()
         self._commands: list[ServoCommand | None] = [None] * len(ACTUATORS)
         self._plan_commands()
         self._thermal = [ThermalModel() for _ in ACTUATORS]
