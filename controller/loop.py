@@ -159,9 +159,9 @@ class LoopStats:
                 f"{self.cpu_median_s * 1e3:.3f} ms; jitter {self.jitter_s * 1e3:.2f} ms")
 
 
-def _stopped_by(err: Exception) -> LoopStopped:
-    """What the loop raises when ``err`` (a fault) stopped it."""
-    return LoopStopped(f"grasp loop stopped, hand holds its last posture: {err}")
+def _stopped_by(cause: object) -> LoopStopped:
+    """What the loop raises when ``cause`` (a fault, or what it saw) stopped it."""
+    return LoopStopped(f"grasp loop stopped, hand holds its last posture: {cause}")
 
 
 def _median(values: deque[float]) -> float:
@@ -431,8 +431,7 @@ class GraspLoop:
                 self._publish_scene(stamp, obs, cmd)
         self._account(reading, cmd, written, time.thread_time() - cpu0)
         if self._held_run > self._max_held:
-            raise LoopStopped(f"grasp loop stopped, hand holds its last posture: "
-                              f"{self._held_run} consecutive frames held ({cmd.hold})")
+            raise _stopped_by(f"{self._held_run} consecutive frames held ({cmd.hold})")
         return cmd
 
     def _publish_scene(self, stamp: float, obs: Observation, cmd: Command) -> None:
@@ -474,8 +473,7 @@ class GraspLoop:
         state = self._hand.read_state()
         faulty = {joint: bits for joint, bits in state.hardware_errors.items() if bits}
         if faulty:
-            raise LoopStopped(f"grasp loop stopped, hand holds its last posture: hardware "
-                              f"error registers {faulty}")
+            raise _stopped_by(f"hardware error registers {faulty}")
         q = np.array([state.positions_rad[name] for name in ACTUATORS])
         if q.tobytes() != self._pads_q.tobytes():  # a hand at rest reads the same ticks
             self._pads_q, self._pads = q, fingertip_frames(q, self._side, "base")[1]
