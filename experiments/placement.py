@@ -69,7 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from handsim.physics import PhysicsWorld
-from handsim.rotations import FloatArray, matrix_from_quat, quat_from_matrix
+from handsim.rotations import FloatArray, matrix_from_quat, quat_from_matrix, rotate_about_world
 from rh8d.description import FINGERS, PAD_DIAMETER, PAD_THICKNESS
 from synergy import PostureDecoder
 
@@ -190,11 +190,7 @@ def turned_to_grasp_axis(world: PhysicsWorld, decoder: PostureDecoder, grasp_typ
     line = line - (line @ normal) * normal
     axis = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
     angle = float(np.arctan2(np.cross(line, axis) @ normal, line @ axis))
-    k = np.array([[0.0, -normal[2], normal[1]], [normal[2], 0.0, -normal[0]],
-                  [-normal[1], normal[0], 0.0]])
-    turn = np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
-    out: FloatArray = turn @ rotation
-    return out
+    return matrix_from_quat(rotate_about_world(quat_from_matrix(rotation), normal, angle))
 
 
 def _clear(world: PhysicsWorld, placement: GraspPlacement, open_hand: FloatArray,
